@@ -485,22 +485,22 @@ class DistributedSummary:
         return d
 
 
-def _execute(
-    kind: str,
-    job: dict,
-    items: list,
-    out_dir,
-    *,
-    client,
-    partition_on,
-    resume,
-    numba_threads,
-    on_partition,
-    write_kw,
-    progress,
-    delayed: bool = False,
-):
+@dataclass(frozen=True)
+class _RunOptions:
+    """How a batch runs on the cluster: the options every distributed entry point takes alike."""
+
+    client: Any
+    partition_on: str | None
+    resume: bool
+    numba_threads: int | None
+    on_partition: Callable[[str, int], Any] | None
+    progress: Callable[[int, int], Any] | None
+
+
+def _execute(kind: str, job: dict, items: list, out_dir, run: _RunOptions, write_kw: dict, delayed: bool = False):
     """Run ``items`` = [(index, data, offset), ...] on the cluster; returns (partition infos, client info)."""
+    client, partition_on, resume = run.client, run.partition_on, run.resume
+    numba_threads, on_partition, progress = run.numba_threads, run.on_partition, run.progress
     out = Path(out_dir) if out_dir is not None else None
     t0 = time.perf_counter()
     pub = {k: v for k, v in job.items() if not k.endswith("_obj")}
@@ -677,13 +677,8 @@ def build_dataset_distributed(
         job,
         items,
         out_dir,
-        client=client,
-        partition_on=partition_on,
-        resume=resume,
-        numba_threads=numba_threads,
-        on_partition=on_partition,
-        write_kw=write_kw,
-        progress=progress,
+        _RunOptions(client, partition_on, resume, numba_threads, on_partition, progress),
+        write_kw,
     )
     ns = plan.cond.shape[0]
     per_mode = np.bincount(np.tile(plan.p_mode, ns), weights=plan.lengths, minlength=len(D.MODES)).astype(np.int64)
@@ -836,14 +831,9 @@ def simulate_batch_distributed(
         job,
         items,
         out_dir,
-        client=client,
-        partition_on=partition_on,
-        resume=resume,
-        numba_threads=numba_threads,
-        on_partition=on_partition,
-        write_kw={"compression": compression},
-        progress=progress,
-        delayed=delayed,
+        _RunOptions(client, partition_on, resume, numba_threads, on_partition, progress),
+        {"compression": compression},
+        delayed,
     )
     if out_dir is None:
         return _gathered(infos)
@@ -925,14 +915,9 @@ def predict_segments_distributed(
         job,
         items,
         out_dir,
-        client=client,
-        partition_on=partition_on,
-        resume=resume,
-        numba_threads=numba_threads,
-        on_partition=on_partition,
-        write_kw={"compression": compression},
-        progress=progress,
-        delayed=delayed,
+        _RunOptions(client, partition_on, resume, numba_threads, on_partition, progress),
+        {"compression": compression},
+        delayed,
     )
     if out_dir is None:
         df = _gathered(infos)

@@ -15,19 +15,11 @@ from evenergy.cli.common import (
 cycles_app = typer.Typer(help="Standard drive cycles and their metrics.", invoke_without_command=True)
 
 
-_CYCLE_COLUMNS = [
-    "name",
-    "duration_s",
-    "distance_km",
-    "max_speed_kmh",
-    "mean_speed_kmh",
-    "mean_moving_speed_kmh",
-    "idle_fraction",
-    "max_accel_mps2",
-    "max_decel_mps2",
-    "rms_accel_mps2",
-    "pke_m_per_s2",
-]
+def _cycle_columns() -> list[str]:
+    """The table's columns: the name and the metrics (imported when a command runs: --help stays light)."""
+    from evenergy.cycles.metrics import METRIC_KEYS
+
+    return ["name", *METRIC_KEYS]
 
 
 @cycles_app.callback()
@@ -38,7 +30,7 @@ def cycles_cmd(ctx: typer.Context, as_json: bool = typer.Option(False, "--json",
     from evenergy.cycles import metrics_table
 
     df = metrics_table()
-    rows = [{c: r[c] for c in _CYCLE_COLUMNS} for r in df.to_dict(orient="records")]
+    rows = [{c: r[c] for c in _cycle_columns()} for r in df.to_dict(orient="records")]
     if as_json:
         _print_json(rows)
     else:
@@ -63,7 +55,7 @@ def _cycles_table(rows: list[dict]) -> None:
         "pke_m_per_s2": "PKE\nm/s²",
     }
     t = Table(title="standard drive cycles")
-    for c in _CYCLE_COLUMNS:
+    for c in _cycle_columns():
         t.add_column(heads[c], justify="left" if c == "name" else "right")
     for r in rows:
         t.add_row(

@@ -58,7 +58,7 @@ import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin
@@ -283,6 +283,14 @@ class _FittedMap:
     def __sklearn_is_fitted__(self) -> bool:
         return hasattr(self, self._fitted_attr)
 
+    @classmethod
+    def load(cls, path) -> Self:
+        """The map saved at ``path`` (a file of this class: another kind of map is a :class:`ModelFileError`)."""
+        est = load_map(path)
+        if not isinstance(est, cls):
+            raise ModelFileError(f"{path}: expected a {cls.__name__} file, found a {type(est).__name__}")
+        return est
+
 
 class CurveMap(_FittedMap, RegressorMixin, BaseEstimator):
     """The article's map ``p_batt_w = f(p_mech_w)`` (Section 5.2.1, eq. 16's form), as an estimator.
@@ -442,13 +450,6 @@ class CurveMap(_FittedMap, RegressorMixin, BaseEstimator):
         est.n_fit_ = int(d.get("n_fit", est.fit_result_.n))
         est.n_features_in_ = 1
         est.fit_seconds_ = float("nan")
-        return est
-
-    @classmethod
-    def load(cls, path) -> CurveMap:
-        est = load_map(path)
-        if not isinstance(est, cls):
-            raise ModelFileError(f"{path}: expected a {cls.__name__} file, found a {type(est).__name__}")
         return est
 
 
@@ -657,13 +658,6 @@ class GradientBoostingMap(_FittedMap, RegressorMixin, BaseEstimator):
                 zf.writestr("header.json", json.dumps(self.header(), indent=2))
                 zf.writestr("estimator.skops", blob)
         return path
-
-    @classmethod
-    def load(cls, path) -> GradientBoostingMap:
-        est = load_map(path)
-        if not isinstance(est, cls):
-            raise ModelFileError(f"{path}: expected a {cls.__name__} file, found a {type(est).__name__}")
-        return est
 
     @classmethod
     def _from_zip(cls, zf: zipfile.ZipFile, source: str) -> GradientBoostingMap:

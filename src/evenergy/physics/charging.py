@@ -172,18 +172,9 @@ def cumulative_time_h(
     curve_kw: Curve | None = None,
     derate: float = 1.0,
 ) -> FloatArray:
-    """Time (h) to charge from a displayed SOC of 0 to ``soc`` (array): the sum of the whole pieces below
-    ``soc`` and the closed form on the piece that holds it (``inf`` past a piece of zero power)."""
-    s_q = np.clip(np.asarray(soc, dtype=float), 0.0, 1.0)
-    ks, kp = _knots(limit_kw, curve_soc, curve_kw, derate)
-    piece = _piece_time(np.diff(ks), kp[:-1], kp[1:])
-    if not np.all(np.isfinite(piece)) or kp[0] <= 0:
-        return time_between_h(0.0, s_q, capacity_kwh, limit_kw, efficiency, curve_soc, curve_kw, derate)
-    t_knot = np.concatenate([[0.0], np.cumsum(piece)])
-    i = np.clip(np.searchsorted(ks, s_q, side="right") - 1, 0, len(ks) - 2)
-    partial = _piece_time(s_q - ks[i], kp[i], np.interp(s_q, ks, kp))
-    t: FloatArray = (t_knot[i] + partial) * (capacity_kwh / efficiency)
-    return t
+    """Time (h) to charge from a displayed SOC of 0 to ``soc`` (array): :func:`time_between_h` from 0
+    (``inf`` past a piece of zero power)."""
+    return time_between_h(0.0, soc, capacity_kwh, limit_kw, efficiency, curve_soc, curve_kw, derate)
 
 
 def charge_time_h(
