@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from evenergy._util.figures import save_figure, subplots
 
+if TYPE_CHECKING:
+    import pandas as pd
 
-def plot_simulation(ts, summary: dict, path: str | Path) -> Path:
+
+def plot_simulation(ts: pd.DataFrame, summary: dict[str, Any], path: str | Path) -> Path:
     """Speed, wheel and battery power, and SOC of one simulation, one panel each."""
     path = Path(path)
     t = ts["time_s"].to_numpy()
@@ -35,7 +39,7 @@ def plot_simulation(ts, summary: dict, path: str | Path) -> Path:
     return save_figure(fig, path)
 
 
-def plot_consumption_bars(rows: list[dict], path: str | Path, title: str) -> Path:
+def plot_consumption_bars(rows: list[dict[str, Any]], path: str | Path, title: str) -> Path:
     """Consumption (Wh/km) per cycle and engine, as grouped bars."""
     path = Path(path)
     cycles = list(dict.fromkeys(r["cycle"] for r in rows))

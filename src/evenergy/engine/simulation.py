@@ -18,6 +18,7 @@ top of the usable window; the cell SOC of eq. 6 is the column ``soc_cell``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from functools import lru_cache
 from typing import TYPE_CHECKING, Any
@@ -25,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from evenergy import bounds
+from evenergy._util.typing import ArrayLike, FloatArray
 from evenergy.cycles.cycle import Cycle
 from evenergy.engine import chain
 from evenergy.engine import kernels as K
@@ -123,15 +125,17 @@ class CompiledVehicle:
         vp[K.VP_WIND_MODEL] = dynamics.WIND_MODELS[wind_model]
         return vp
 
-    def displayed_soc(self, soc_cell):
+    def displayed_soc(self, soc_cell: ArrayLike) -> FloatArray:
         lo, hi = self.spec.battery_soc_min, self.spec.battery_soc_max
-        return (np.asarray(soc_cell) - lo) / (hi - lo)
+        out: FloatArray = (np.asarray(soc_cell, dtype=float) - lo) / (hi - lo)
+        return out
 
-    def cell_soc(self, soc_displayed):
+    def cell_soc(self, soc_displayed: ArrayLike) -> FloatArray:
         lo, hi = self.spec.battery_soc_min, self.spec.battery_soc_max
-        return lo + np.asarray(soc_displayed, dtype=float) * (hi - lo)
+        out: FloatArray = lo + np.asarray(soc_displayed, dtype=float) * (hi - lo)
+        return out
 
-    def aux_power_w(self, temp_c, hvac: bool = True, extra_w: float = 0.0):
+    def aux_power_w(self, temp_c: ArrayLike, hvac: bool = True, extra_w: float = 0.0) -> ArrayLike:
         s = self.spec
         p = auxiliary.aux_power(s.aux_base_load_w, s.aux_dcdc_efficiency, s.aux_lv_battery_efficiency)
         if hvac:
@@ -196,7 +200,7 @@ class Trace(Cycle):
     is made.
     """
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, "time_s", np.asarray(self.time_s, float))
         object.__setattr__(self, "speed_mps", np.asarray(self.speed_mps, float))
         if self.grade_rad is not None:
@@ -482,7 +486,7 @@ def simulate_batch(
     substeps: int = DEFAULT_SUBSTEPS,
     wind_model: str = "relative",
     hvac: bool = True,
-    progress=None,
+    progress: Callable[[int, int, int], Any] | None = None,
 ) -> pd.DataFrame:
     """Run a table of scenarios (one row each) and return one summary row per scenario.
 
@@ -651,9 +655,10 @@ def batch_frame(out: np.ndarray, df: dict[str, np.ndarray], cv: CompiledVehicle,
     return pd.DataFrame(data)
 
 
-def motor_speed_rpm(speed_mps, spec: VehicleSpec):
+def motor_speed_rpm(speed_mps: ArrayLike, spec: VehicleSpec) -> FloatArray:
     """Motor speed in rpm for a vehicle speed (a convenience for reports)."""
-    return np.asarray(speed_mps) / spec.wheel_radius_m * spec.gear_ratio / RPM_TO_RADPS
+    rpm: FloatArray = np.asarray(speed_mps, dtype=float) / spec.wheel_radius_m * spec.gear_ratio / RPM_TO_RADPS
+    return rpm
 
 
 __all__ = [
