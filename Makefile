@@ -10,8 +10,10 @@ $(BIN)/python:
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 
+# the install compiles the numba kernels once (evenergy warmup), so that no command meets the compile
 $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/pip install -q -e '.[test]'
+	$(BIN)/evenergy warmup
 	touch $(STAMP)
 
 $(DEV_STAMP): $(STAMP)

@@ -5,11 +5,17 @@ kernels inline functions from other files (the chain, the physics, the tables). 
 removes a module's cached code whenever any of the sources it depends on changed since the cache was
 written; :func:`inlined_sources` finds those sources from what the module takes from the package, so
 that no module keeps a list of them by hand.
+
+Compiling the kernels takes from seconds to minutes (a warm-up at install, ``evenergy warmup``, does it
+once); whenever numba compiles one of the package's functions instead of loading it from the cache,
+:func:`announce_compiles` (installed on import of this module, which every kernel module imports) says so,
+once per process, on standard error.
 """
 
 from __future__ import annotations
 
 import hashlib
+import os
 import sys
 import types
 from collections.abc import Iterable
@@ -38,6 +44,47 @@ def inlined_sources(module: types.ModuleType) -> list[str]:
     return sorted(f for f in seen.values() if f)
 
 
+COMPILE_NOTICE = "compiling the engine (once after install)..."
+"""The line written to standard error when a kernel of the package is compiled rather than loaded."""
+
+_ROOT = __name__.split(".")[0]
+_state = {"announced": False, "installed": False}
+
+
+def _on_compile_start(dispatcher: object) -> None:
+    if _state["announced"]:
+        return
+    module = getattr(getattr(dispatcher, "py_func", None), "__module__", "") or ""
+    if not (module == _ROOT or module.startswith(_ROOT + ".")):
+        return  # numba's own helpers compile while one of ours does: ours announced it already
+    _state["announced"] = True
+    if os.environ.get("EVENERGY_QUIET_COMPILE"):
+        return
+    try:
+        print(COMPILE_NOTICE, file=sys.stderr, flush=True)
+    except (OSError, ValueError):  # no usable standard error (closed, detached)
+        pass
+
+
+def announce_compiles() -> None:
+    """Write :data:`COMPILE_NOTICE` to standard error the first time in this process that numba compiles
+    (a cache miss, not a cache load) a function of this package. Idempotent."""
+    from numba.core import event as numba_event
+
+    if _state["installed"]:
+        return
+
+    class _Listener(numba_event.Listener):
+        def on_start(self, event: numba_event.Event) -> None:
+            _on_compile_start((event.data or {}).get("dispatcher"))
+
+        def on_end(self, event: numba_event.Event) -> None:
+            pass
+
+    numba_event.register("numba:compile", _Listener())
+    _state["installed"] = True
+
+
 def drop_stale_cache(module_file: str, dependency_files: Iterable[str | None]) -> None:
     """Delete ``module_file``'s numba cache files if its own or its dependencies' sources changed.
 
@@ -59,3 +106,6 @@ def drop_stale_cache(module_file: str, dependency_files: Iterable[str | None]) -
         stamp.write_text(digest)
     except OSError:  # a read-only installation: numba then caches elsewhere or not at all
         pass
+
+
+announce_compiles()

@@ -116,10 +116,12 @@ def main() -> None:
 
 
 from evenergy.cli import charge, plan, vehicle_new  # noqa: E402  (commands in their own modules, registered here)
+from evenergy.cli import warmup as _warmup  # noqa: E402
 
 charge.register(app)
 plan.register(app)
 vehicle_new.register(app)
+_warmup.register(app)
 
 __all__ = [
     "app",

@@ -1,0 +1,147 @@
+"""``evenergy warmup``: compile every numba kernel of the package once, into its disk cache.
+
+The kernels are compiled on first use and cached (``__pycache__`` next to their modules, or
+``NUMBA_CACHE_DIR``); compiling them all takes from half a minute to a few minutes, which a user would
+otherwise meet on the first ``simulate``, ``predict --segments`` or ``dataset``. The installation
+(``make`` targets through their install stamp) runs this once, so that the first command loads machine code
+instead of compiling it. Each group of kernels is compiled by calling the public function that uses it on a
+tiny input, so that the cached specialisations are exactly those the commands ask for; the groups run in
+parallel processes (one per core, at most one per group), and a last pass in this process checks that every
+kernel then loads from the cache.
+
+    evenergy warmup            # or: python -m evenergy.cli.warmup
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+VEHICLE = "renault-zoe-q210"
+
+
+def _engine(engine: str) -> None:
+    import numpy as np
+    import pandas as pd
+
+    from evenergy.engine.simulation import PARALLEL_MIN, simulate, simulate_batch
+
+    simulate(VEHICLE, "udds", engine=engine)  # the recorded run
+    for n in (1, PARALLEL_MIN):  # the one-thread and the parallel batch kernels
+        simulate_batch(VEHICLE, pd.DataFrame({"payload_kg": np.linspace(0.0, 100.0, n)}), engine=engine, cycle="udds")
+
+
+def _backward() -> None:
+    _engine("backward")
+
+
+def _forward() -> None:
+    _engine("forward")
+
+
+def _segments() -> None:
+    import pandas as pd
+
+    from evenergy.predict.segments import predict_segments
+
+    segs = pd.DataFrame({"length_m": [100.0, 250.0], "speed_kmh": [50.0, 90.0], "grade_pct": [0.0, 2.0]})
+    predict_segments(segs, VEHICLE)
+    predict_segments(segs.assign(temp_c=[5.0, 30.0], stops=[1.0, 0.0], idle_s=[10.0, 0.0]), VEHICLE)
+
+
+def _dataset() -> None:
+    from evenergy.dataset import build_dataset
+
+    grid = {
+        "wind_mps": [0.0],
+        "slope_deg": [0.0],
+        "crr": [0.01],
+        "mass_kg": [1500.0],
+        "duration_s": 5,
+    }
+    with tempfile.TemporaryDirectory(prefix="evenergy-warmup-") as tmp:
+        for engine in ("backward", "forward"):
+            build_dataset(Path(tmp) / f"{engine}.parquet", VEHICLE, grid=grid, engine=engine)
+
+
+GROUPS: dict[str, Callable[[], None]] = {
+    "backward": _backward,
+    "forward": _forward,
+    "segments": _segments,
+    "dataset": _dataset,
+}
+"""The kernels' groups, each compiled by calling the public functions that use them."""
+
+
+def _run_group(name: str) -> tuple[str, float]:
+    os.environ["EVENERGY_QUIET_COMPILE"] = "1"  # the parent says it once
+    t0 = time.perf_counter()
+    GROUPS[name]()
+    return name, time.perf_counter() - t0
+
+
+def warmup(
+    groups: list[str] | None = None, processes: int | None = None, echo: Callable[[str], None] | None = None
+) -> dict[str, float]:
+    """Compile (or load) every kernel of ``groups`` (default all); returns {group: seconds} of the compile
+    pass. ``processes`` default: the usable cores, at most one per group (1 runs everything here)."""
+    from evenergy.errors import EvEnergyError
+
+    names = list(GROUPS) if groups is None else groups
+    unknown = [g for g in names if g not in GROUPS]
+    if unknown:
+        raise EvEnergyError(f"warmup: unknown group '{unknown[0]}', expected one of {', '.join(GROUPS)}")
+    say = echo or (lambda s: None)
+    if processes is None:
+        try:
+            processes = len(os.sched_getaffinity(0))
+        except AttributeError:  # not on Linux
+            processes = os.cpu_count() or 1
+    processes = max(1, min(processes, len(names)))
+    times: dict[str, float] = {}
+    if processes > 1:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        say(f"compiling the engine: {', '.join(names)} in {processes} processes...")
+        with ProcessPoolExecutor(processes, mp_context=mp.get_context("spawn")) as pool:
+            for name, dt in pool.map(_run_group, names):
+                times[name] = dt
+                say(f"  {name}: {dt:.1f} s")
+    # in this process: every kernel now loads from the cache (or compiles here what a worker could not save)
+    for name in names:
+        t0 = time.perf_counter()
+        GROUPS[name]()
+        dt = time.perf_counter() - t0
+        times.setdefault(name, dt)
+        if processes == 1:
+            say(f"  {name}: {dt:.1f} s")
+    return times
+
+
+def register(app) -> None:
+    """Add ``evenergy warmup`` to the command-line app."""
+    import typer
+
+    def warmup_cmd(
+        processes: int = typer.Option(0, "--processes", help="compile in N processes (0: one per core)"),
+    ) -> None:
+        """Compile every numba kernel once into the disk cache (run at install; later commands start warm)."""
+        t0 = time.perf_counter()
+        warmup(processes=processes or None, echo=lambda s: typer.echo(s, err=True))
+        typer.echo(f"engine ready ({time.perf_counter() - t0:.1f} s)", err=True)
+
+    app.command("warmup")(warmup_cmd)
+
+
+__all__ = ["GROUPS", "register", "warmup"]
+
+
+if __name__ == "__main__":  # python -m evenergy.cli.warmup
+    t0 = time.perf_counter()
+    warmup(echo=lambda s: print(s, file=sys.stderr, flush=True))
+    print(f"engine ready ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
