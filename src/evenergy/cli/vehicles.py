@@ -1,6 +1,9 @@
-"""``evenergy vehicles`` and ``evenergy vehicle show``."""
+"""``evenergy vehicles``, ``evenergy vehicle show`` and ``evenergy vehicle import fastsim``."""
 
 from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
 
 import typer
 
@@ -40,8 +43,29 @@ def vehicle_show(
     _table(spec.name, ["key", "value"], rows)
 
 
+vehicle_import_app = typer.Typer(help="Turn another tool's vehicle file into a vehicle file.", no_args_is_help=True)
+vehicle_app.add_typer(vehicle_import_app, name="import")
+
+
+@vehicle_import_app.command("fastsim")
+def vehicle_import_fastsim(
+    source: Path = typer.Argument(..., help="FASTSim 3 vehicle file (YAML) of a battery-electric vehicle"),
+    out: Path = typer.Option(..., "--out", "-o", help="vehicle TOML to write (its motor map CSV goes next to it)"),
+    name: Optional[str] = typer.Option(None, "--name", help="vehicle name (default: from the FASTSim file)"),
+) -> None:
+    """Import a FASTSim 3 BEV file: every mapped value and every assumption commented in the TOML."""
+    from evenergy.vehicle.fastsim_import import import_fastsim
+    from evenergy.vehicle.spec import load_vehicle_file
+
+    path = import_fastsim(source, out, name=name)
+    spec = load_vehicle_file(path)
+    typer.echo(f"{source} -> {path} ({spec.name}, motor map {Path(str(spec.motor_efficiency_map_file)).name})")
+
+
 __all__ = [
     "vehicle_app",
+    "vehicle_import_app",
+    "vehicle_import_fastsim",
     "vehicles_cmd",
     "vehicle_show",
 ]
