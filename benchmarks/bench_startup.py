@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _common import emit, load_average, log, machine_info, stats  # noqa: E402
 
-SIMULATE_TARGET_S = 1.5
+SIMULATE_TARGET_S = 0.8
 
 
 def evenergy_command() -> list[str]:

@@ -27,6 +27,12 @@ SCRIPTS = [
     ("engines", "bench_engines.py", [], ["--n", "300", "--repeats", "5", "--forward-repeats", "3"]),
     ("peers", "bench_peers.py", [], ["--n", "200", "--repeats", "3", "--segment-repeats", "3"]),
     ("startup", "bench_startup.py", [], ["--repeats", "3", "--cold-repeats", "1", "--skip-reproduce"]),
+    (
+        "command",
+        "bench_command.py",
+        [],
+        ["--n", "20000", "--repeats", "2", "--fastsim-n", "100", "--startup-repeats", "3", "--segments", "1000000"],
+    ),
     ("dataset", "bench_dataset.py", [], ["--repeats", "1", "--skip-x100", "--skip-cold"]),
     ("segments", "bench_segments.py", [], ["--sizes", "1000000", "--repeats", "3"]),
     ("models", "bench_models.py", [], []),
@@ -232,11 +238,12 @@ def write_report(results: dict, path: Path, started: dict, quick: bool) -> None:
             [
                 "`evenergy simulate --cycle udds`, warm compile cache",
                 fmt_stats(st.get("results", {}).get("simulate_udds_warm"), " s") if isinstance(st, dict) else "-",
-                "<= 1.5 s",
+                "<= 0.8 s",
                 _startup_verdict(st),
             ],
         ],
     )
+    L += command_section(results.get("command") or {}, skipped)
 
     # ---- engines
     L += ["## Simulation throughput", ""]
@@ -482,7 +489,108 @@ def _startup_verdict(st: dict) -> str:
     w = st.get("results", {}).get("simulate_udds_warm") if isinstance(st, dict) else None
     if not w or "median" not in w:
         return "not measured"
-    return "met" if w["median"] <= 1.5 else "NOT met"
+    return "met" if w["median"] <= 0.8 else "NOT met"
+
+
+def command_section(cm: dict, skipped: list[str]) -> list[str]:
+    """Whole commands (bench_command.py): each number beside its target and the load when it was measured."""
+    rr = cm.get("results") if isinstance(cm, dict) else None
+    if not rr:
+        skipped.append(f"whole commands: {cm.get('skipped', 'not run') if isinstance(cm, dict) else 'not run'}")
+        return []
+    L = ["## Whole commands, start-up and the machine's limit", ""]
+    L += [
+        f"`bench_command.py`: each command a fresh process, wall-clock, after `evenergy warmup`; "
+        f"`simulate --scenarios` on {cm['n_scenarios']:,} UDDS scenarios (CSV in, Parquet out) interleaved with "
+        f"{cm.get('fastsim', 'FASTSim (not installed)')} in the same run. Load = the 1-minute load average "
+        "at each repeat (this machine has 2 cores).",
+        "",
+    ]
+
+    def lo(v: dict) -> str:
+        xs = v.get("load_average_1min") or []
+        return ", ".join(f"{x:.1f}" for x in xs) if isinstance(xs, list) else str(xs)
+
+    def le(v: dict, key: str = "target_s") -> tuple[str, str]:
+        t = v.get(key)
+        if t is None or "median" not in v:
+            return "", ""
+        return f"<= {t:g} s", "met" if v["median"] <= t else "NOT met"
+
+    rows = []
+    for key, label in (
+        ("help", "`evenergy --help`"),
+        ("simulate_udds_warm", "`evenergy simulate --cycle udds` (warm)"),
+        ("predict_segments_1e6", "`evenergy predict --segments` 10^6 rows, Parquet in and out (warm)"),
+        ("first_simulate_after_warmup", "first `evenergy simulate --cycle udds` after `evenergy warmup`"),
+        ("first_segments_after_warmup", "first `evenergy predict --segments` 10^6 rows after `evenergy warmup`"),
+        ("warmup_cold", "`evenergy warmup` into an empty cache (once per installation)"),
+    ):
+        v = rr.get(key)
+        if v and "median" in v:
+            t, verdict_ = le(v)
+            rows.append([label, fmt_stats(v, " s"), lo(v), t, verdict_])
+    fs_ = rr.get("fastsim_loop")
+    if fs_:
+        rows.append(
+            [
+                "FASTSim loop, vehicle-s per s",
+                fmt_stats(fs_["vehicle_seconds_per_second"], " M", 1e-6),
+                lo(fs_),
+                "",
+                "",
+            ]
+        )
+    for engine in ("backward", "forward"):
+        v = rr.get(f"scenarios_{engine}")
+        if not v:
+            continue
+        rows.append(
+            [
+                f"`simulate --scenarios` {engine}, whole process",
+                f"{fmt_stats(v, ' s')}; {fmt_stats(v['vehicle_seconds_per_second'], ' M', 1e-6)} vehicle-s/s",
+                lo(v),
+                "",
+                "",
+            ]
+        )
+        if "ratio_vs_fastsim" in v:
+            r = v["ratio_vs_fastsim"]
+            rows.append(
+                [
+                    f"`simulate --scenarios` {engine} vs FASTSim's loop",
+                    f"{r:.1f}x ({v['ratio_range'][0]:.1f}-{v['ratio_range'][1]:.1f})",
+                    lo(v),
+                    f">= {v['target_ratio']:g}x",
+                    "met" if r >= v["target_ratio"] else "NOT met",
+                ]
+            )
+    ns = rr.get("backward_ns_per_vehicle_second_1thread")
+    lim = cm.get("cpu_limit") or {}
+    if ns and "median" in ns:
+        rows.append(
+            [
+                "backward step, one thread, ns per vehicle-second",
+                fmt_stats(ns, " ns"),
+                str(ns.get("load_average_1min")),
+                f"limit ~{lim.get('scalar_limit_ns', float('nan')):.0f} ns scalar, "
+                f"~{lim.get('simd_limit_ns', float('nan')):.0f} ns {lim.get('isa', '')} x{lim.get('simd_width_doubles')}",
+                "",
+            ]
+        )
+    L += table(["figure", "value: median (range, repeats)", "load", "target / limit", "verdict"], rows)
+    if lim:
+        L += [
+            f"The limit: the backward step's traction path counts about {lim['flops_per_step']} flops, one square "
+            f"root, one division and {lim['table_lookups_per_step']} table look-ups ({lim['gathered_loads_per_step']} "
+            "gathered loads) per scenario-step (`benchmarks/bench_command.py`, `cpu_limit`, counted from "
+            f"`engine/chain.py`); at {lim['clock_ghz']:.2f} GHz with 2 FP ports that is the scalar figure, and "
+            f"vectorised across scenarios ({lim['isa']}, {lim['simd_width_doubles']} doubles) the SIMD figure, "
+            "bounded by the gathers of the two look-ups and the vector square root and division. The SOC "
+            "recurrence is serial in time but independent across scenarios, so only the scenario axis vectorises.",
+            "",
+        ]
+    return L
 
 
 def main(argv: list[str] | None = None) -> int:
