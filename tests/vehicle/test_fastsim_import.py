@@ -156,7 +156,7 @@ def test_fastsim_bevs_reproduce_fastsim(resource, tmp_path):
     toml = import_fastsim(src, tmp_path / "car.toml")
     for cyc in ("udds", "hwfet"):
         sd = fsim.SimDrive(fsim.Vehicle.from_resource(resource), fsim.Cycle.from_resource(f"{cyc}.csv"))
-        sd.walk()
+        sd.run() if hasattr(sd, "run") else sd.walk()
         d = sd.to_dict()
         km = d["veh"]["state"]["dist_meters"] / 1000.0
         theirs = d["veh"]["pt_type"]["BEV"]["res"]["state"]["energy_out_electrical_joules"] / 3600.0 / km

@@ -69,7 +69,7 @@ class ImportedVehicle:
     title: str
     tables: dict[str, list[tuple[str, object, str]]]
     motor_map: list[tuple[float, float, float]] = field(repr=False)
-    motor_curve: tuple[list[float], list[float]]
+    motor_curve: tuple[list[float], list[float], str]
 
 
 class _Reader:
@@ -107,14 +107,25 @@ class _Reader:
         assert x is not None
         return x
 
-    def curve(self, dotted: str) -> tuple[list[float], list[float]]:
-        """A FASTSim 1-D interpolator (``data: {grid: [[x...]], values: [y...]}``) or a constant."""
+    def curve(self, dotted: str) -> tuple[list[float], list[float], str]:
+        """A FASTSim 1-D interpolator (``data: {grid: [[x...]], values: [y...]}, strategy: ...``) or a
+        constant, with its strategy: "linear", "lower", "higher" or "nearest" (FASTSim's ``Step``)."""
         node = self.get(dotted)
         if isinstance(node, (int, float)) and not isinstance(node, bool):
-            return [0.0, 1.0], [float(node), float(node)]
+            return [0.0, 1.0], [float(node), float(node)], "linear"
         if isinstance(node, Mapping) and "Constant" in node:
             c = self.req(f"{dotted}.Constant", 0.01, 1.0)
-            return [0.0, 1.0], [c, c]
+            return [0.0, 1.0], [c, c], "linear"
+        strategy = self.get(f"{dotted}.strategy", required=False)
+        if strategy is None or strategy == "Linear":
+            mode = "linear"
+        elif isinstance(strategy, Mapping) and strategy.get("Step") in ("Lower", "Higher", "Nearest"):
+            mode = str(strategy["Step"]).lower()
+        else:
+            raise VehicleFileError(
+                f"{self.path}, key '{dotted}.strategy': expected Linear or Step (Lower, Higher, Nearest), "
+                f"found {strategy!r}"
+            )
         grid = self.get(f"{dotted}.data.grid")
         values = self.get(f"{dotted}.data.values")
         if (
@@ -145,17 +156,26 @@ class _Reader:
             raise VehicleFileError(
                 f"{self.path}, key '{dotted}.data.values': expected efficiencies in [0.3, 1], found {bad:g}"
             )
-        return fx, fy
+        return fx, fy, mode
 
 
-def _interp(x: float, xs: list[float], ys: list[float]) -> float:
+def _interp(x: float, xs: list[float], ys: list[float], mode: str = "linear") -> float:
+    """FASTSim's 1-D interpolation: linear, or a step taking the lower, higher or nearest grid point."""
     if x <= xs[0]:
         return ys[0]
     if x >= xs[-1]:
         return ys[-1]
     for i in range(1, len(xs)):
-        if x <= xs[i]:
+        if x < xs[i] or (x == xs[i] and mode != "lower"):
+            if x == xs[i]:
+                return ys[i]
             f = (x - xs[i - 1]) / (xs[i] - xs[i - 1])
+            if mode == "lower":
+                return ys[i - 1]
+            if mode == "higher":
+                return ys[i]
+            if mode == "nearest":
+                return ys[i] if f >= 0.5 else ys[i - 1]
             return ys[i - 1] + f * (ys[i] - ys[i - 1])
     return ys[-1]  # pragma: no cover
 
@@ -206,8 +226,8 @@ def read_fastsim(path: str | Path) -> ImportedVehicle:
     n_wheels = r.number("chassis.num_wheels", 0, 64, required=False) or 4.0
     mu = r.number("chassis.wheel_fric_coef", 0.05, 1.5, required=False)
     p_motor = r.req("pt_type.BEV.em.pwr_out_max_watts", 1000.0, 2.0e6)
-    fx, fy = r.curve("pt_type.BEV.em.eff_interp_achieved")
-    eta_tr_x, eta_tr_y = r.curve("pt_type.BEV.transmission.eff_interp")
+    fx, fy, mode = r.curve("pt_type.BEV.em.eff_interp_achieved")
+    _, eta_tr_y, _ = r.curve("pt_type.BEV.transmission.eff_interp")
     eta_tr = sum(eta_tr_y) / len(eta_tr_y)
     e_j = r.req("pt_type.BEV.res.energy_capacity_joules", 3.6e6, 3.6e9)
     soc_min = r.number("pt_type.BEV.res.min_soc", 0.0, 0.99, required=False) or 0.0
@@ -229,8 +249,16 @@ def read_fastsim(path: str | Path) -> ImportedVehicle:
     cell_ah = e_j / 3600.0 / (CELLS_SERIES * CELL_NOMINAL_V)
     p_res_kw = (p_res if p_res is not None else max(2.0 * p_motor, 1.0e6)) / 1000.0
     regen_eta = fy[0]
-    curve_txt = f"fraction {fx} -> efficiency {[round(y, 4) for y in fy]}"
+    curve_txt = f"fraction {fx} -> efficiency {[round(y, 4) for y in fy]}, {mode}"
 
+    # a step curve on the map's grid: this project resamples the map to a uniform grid and interpolates its
+    # losses linearly, which cannot hold FASTSim's steps; each step's value is put at the middle of its
+    # interval and the curve taken as linear between those points (the same mean over each interval)
+    mx, my = fx, fy
+    if mode in ("lower", "higher"):
+        mids = [0.5 * (a + b) for a, b in zip(fx, fx[1:])]
+        vals = fy[:-1] if mode == "lower" else fy[1:]
+        mx, my = [fx[0], *mids, fx[-1]], [vals[0], *vals, fy[-1] if mode == "lower" else vals[-1]]
     motor_map: list[tuple[float, float, float]] = []
     w_step = w_max_rpm / (MAP_SPEEDS - 1)
     half = (MAP_TORQUES - 1) // 2
@@ -242,7 +270,7 @@ def read_fastsim(path: str | Path) -> ImportedVehicle:
             if t < 0:
                 eta = regen_eta
             else:
-                eta = _interp(min(t * w, p_motor) / p_motor, fx, fy)
+                eta = _interp(min(t * w, p_motor) / p_motor, mx, my, "linear" if mode != "nearest" else mode)
             motor_map.append((rpm, t, eta))
 
     fs = "[FS]"
@@ -351,7 +379,7 @@ def read_fastsim(path: str | Path) -> ImportedVehicle:
             ("hvac_max_cooling_w", 0.0, "[AS]"),
         ],
     }
-    return ImportedVehicle(slug(title), title, tables, motor_map, (fx, fy))
+    return ImportedVehicle(slug(title), title, tables, motor_map, (fx, fy, mode))
 
 
 def _toml_value(v: object) -> str:
@@ -412,14 +440,20 @@ def render_toml(veh: ImportedVehicle, source: Path, map_name: str) -> str:
 
 
 def render_map(veh: ImportedVehicle, source: Path) -> str:
-    fx, fy = veh.motor_curve
+    fx, fy, mode = veh.motor_curve
+    how = {
+        "linear": "linear between the points",
+        "lower": "the value of the point below (FASTSim's Step: Lower)",
+        "higher": "the value of the point above (FASTSim's Step: Higher)",
+        "nearest": "the value of the nearest point (FASTSim's Step: Nearest)",
+    }[mode]
     head = [
         f"# Motor-and-inverter efficiency of {veh.title} as FASTSim models it.",
         f"# Source: FASTSim 3 vehicle file {source.name}, pt_type.BEV.em.eff_interp_achieved: efficiency over the",
         "#   fraction of the rated output power,",
         f"#   fraction = {fx}",
         f"#   efficiency = {[round(y, 5) for y in fy]}",
-        "# Motoring (T >= 0): that curve at P = T w (clamped at the rated power), linear between the points.",
+        f"# Motoring (T >= 0): that curve at P = T w (clamped at the rated power), {how}.",
         f"# Generating (T < 0): a constant {fy[0]:.5g}, the curve's first point, as FASTSim 3.1 evaluates it when",
         "# regenerating.",
         "speed_rpm,torque_nm,efficiency",
