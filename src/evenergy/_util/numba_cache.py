@@ -108,4 +108,27 @@ def drop_stale_cache(module_file: str, dependency_files: Iterable[str | None]) -
         pass
 
 
+def skip_blas_probe() -> None:
+    """Spare the start-up numba's probe for a BLAS (importing ``scipy.linalg``, a third of a second or more).
+
+    Numba imports ``scipy.linalg`` when it first sets up its CPU target (``numba.np.arraymath`` checks at
+    import that a BLAS is there), before loading any cached kernel. The package's kernels call no BLAS; with
+    ``scipy.linalg`` held out of that one import the check finds none, which only makes numba's compiled
+    inner products use their own loop, and ``scipy.linalg`` imports as usual afterwards (``np.dot`` in
+    compiled code imports it when it compiles). Where ``scipy.linalg`` or the target is loaded already, or
+    numba is not importable, nothing changes.
+    """
+    if "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
+        return
+    sys.modules["scipy.linalg"] = None  # type: ignore[assignment]  # import of it raises ImportError
+    try:
+        import numba.np.arraymath  # noqa: F401
+    except ImportError:
+        pass
+    finally:
+        if sys.modules.get("scipy.linalg", 0) is None:
+            del sys.modules["scipy.linalg"]
+
+
+skip_blas_probe()
 announce_compiles()

@@ -116,12 +116,21 @@ def main() -> None:
 
 
 from evenergy.cli import charge, plan, vehicle_new  # noqa: E402  (commands in their own modules, registered here)
-from evenergy.cli import warmup as _warmup  # noqa: E402
 
 charge.register(app)
 plan.register(app)
 vehicle_new.register(app)
-_warmup.register(app)
+
+
+@app.command("warmup")
+def _warmup_cmd(
+    processes: int = typer.Option(0, "--processes", help="compile in N processes (0: one per core)"),
+) -> None:
+    """Compile every numba kernel once into the disk cache (run at install; later commands start warm)."""
+    from evenergy.cli.warmup import warmup_cli  # not imported with the app: python -m evenergy.cli.warmup runs it
+
+    warmup_cli(processes)
+
 
 __all__ = [
     "app",

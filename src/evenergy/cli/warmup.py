@@ -68,11 +68,22 @@ def _dataset() -> None:
             build_dataset(Path(tmp) / f"{engine}.parquet", VEHICLE, grid=grid, engine=engine)
 
 
+def _calibration() -> None:
+    import numpy as np
+
+    from evenergy.realworld.calibration import model_battery_power
+    from evenergy.vehicle.spec import load_vehicle
+
+    z = np.zeros(4)
+    model_battery_power(load_vehicle(VEHICLE), np.linspace(1.0, 20.0, 4), z, z, 300.0)
+
+
 GROUPS: dict[str, Callable[[], None]] = {
     "backward": _backward,
     "forward": _forward,
     "segments": _segments,
     "dataset": _dataset,
+    "calibration": _calibration,
 }
 """The kernels' groups, each compiled by calling the public functions that use them."""
 
@@ -123,25 +134,15 @@ def warmup(
     return times
 
 
-def register(app) -> None:
-    """Add ``evenergy warmup`` to the command-line app."""
-    import typer
-
-    def warmup_cmd(
-        processes: int = typer.Option(0, "--processes", help="compile in N processes (0: one per core)"),
-    ) -> None:
-        """Compile every numba kernel once into the disk cache (run at install; later commands start warm)."""
-        t0 = time.perf_counter()
-        warmup(processes=processes or None, echo=lambda s: typer.echo(s, err=True))
-        typer.echo(f"engine ready ({time.perf_counter() - t0:.1f} s)", err=True)
-
-    app.command("warmup")(warmup_cmd)
+def warmup_cli(processes: int = 0) -> None:
+    """``evenergy warmup``: :func:`warmup` with its progress on standard error."""
+    t0 = time.perf_counter()
+    warmup(processes=processes or None, echo=lambda s: print(s, file=sys.stderr, flush=True))
+    print(f"engine ready ({time.perf_counter() - t0:.1f} s)", file=sys.stderr, flush=True)
 
 
-__all__ = ["GROUPS", "register", "warmup"]
+__all__ = ["GROUPS", "warmup", "warmup_cli"]
 
 
 if __name__ == "__main__":  # python -m evenergy.cli.warmup
-    t0 = time.perf_counter()
-    warmup(echo=lambda s: print(s, file=sys.stderr, flush=True))
-    print(f"engine ready ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
+    warmup_cli()
