@@ -52,19 +52,31 @@ TARGETS = {
 UDDS_S = 1369.0
 
 
+CPU: list[float] = []
+"""CPU seconds (user + system) of each command run, in order: on a loaded machine the wall time is mostly
+waiting for a core, the CPU time what the command itself costs."""
+
+
 def run(argv: list[str], env: dict | None = None, timeout: float = 1800) -> float:
+    import resource
+
+    c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     r = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=timeout)
     dt = time.perf_counter() - t0
+    c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    CPU.append((c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime))
     if r.returncode != 0:
         tail = (r.stderr.strip().splitlines() or ["no message"])[-1]
         raise RuntimeError(f"{' '.join(argv[1:4])} exited {r.returncode}: {tail}")
     return dt
 
 
-def with_load(values: list[float], loads: list[float], **extra) -> dict:
+def with_load(values: list[float], loads: list[float], cpu: list[float] | None = None, **extra) -> dict:
     out = stats(values)
     out["load_average_1min"] = [round(x, 2) for x in loads]
+    if cpu:
+        out["cpu_seconds"] = stats(cpu)
     out.update(extra)
     return out
 
@@ -77,10 +89,13 @@ def cpu_limit() -> dict:
     rows) 11 flops + 4 loads; shaft power 1; motor loss (a bilinear look-up on the uniform loss map) 16 flops
     + 4 loads; flags 7; battery response (the current from P = (OCV - R I) I) 13 flops + 1 sqrt + 1 divide;
     SOC 3; the summary's 15 sums 27 flops: about 92 flops, 1 sqrt, 1 divide, 2 table look-ups (8 gathered
-    loads) and ~35 loads/stores of parameters and sums. Scalar, 2 FP ports: ~50 cycles; vectorised across
-    scenarios at the SIMD width W (the SOC recurrence is per scenario: independent across scenarios, serial
-    in time), the flops take 92/W cycles, the 8 gathered loads ~1 cycle per lane each, sqrt and divide their
-    vector throughput per lane.
+    loads) and ~35 loads/stores of parameters and sums.
+
+    * scalar: 2 FP ports (FMA), so 92 / 2 = 46 cycles of arithmetic, the square root and division (~4-6
+      cycles of throughput each) and the loads (2 ports) overlapping them: ~46-50 cycles;
+    * vectorised across scenarios at the SIMD width W (the SOC recurrence is per scenario: independent
+      across scenarios, serial in time): 92 / W cycles of arithmetic, the 8 gathered loads at ~1 cycle per
+      lane each, the vector square root and division ~2 cycles per lane each, the loads / W.
     """
     flags = ""
     mhz = 0.0
@@ -96,8 +111,8 @@ def cpu_limit() -> dict:
     width = 8 if "avx512f" in f else 4 if "avx2" in f or "avx" in f else 2
     ghz = (mhz or 2000.0) / 1000.0
     flops, loads, gathers = 92, 35, 8
-    scalar_cycles = max(flops / 2.0, loads / 2.0) + 15  # 2 FP ports, 2 load ports; sqrt + divide ~15
-    simd_cycles = flops / width + gathers * 1.0 + loads / 2.0 / width + 6.0  # per scenario-step
+    scalar_cycles = max(flops / 2.0, loads / 2.0)  # 2 FP ports, 2 load ports, sqrt and divide overlapped
+    simd_cycles = flops / width + gathers * 1.0 + 4.0 + loads / 2.0 / width  # per scenario-step
     return {
         "simd_width_doubles": width,
         "isa": "avx512f" if width == 8 else "avx2" if width == 4 else "sse2",
@@ -145,8 +160,9 @@ def fastsim_loop(n: int):
     _fastsim_loop(fsim, vehicles[:5], cyc, "walk")
 
     def timed() -> float:
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         _fastsim_loop(fsim, vehicles, cyc, "walk")
+        CPU.append(time.process_time() - c0)
         return time.perf_counter() - t0
 
     return timed, f"FASTSim {fsim.__version__} SimDrive.walk(), history off, {FASTSIM_VEHICLE}, {n} x udds.csv"
@@ -198,46 +214,56 @@ def main(argv: list[str] | None = None) -> dict:
 
         log("start-up: --help, simulate --cycle udds")
         run([*cmd, "--help"], env=env)
-        h, hl = [], []
+        h, hl, hc = [], [], []
         for _ in range(args.startup_repeats):
             hl.append(la())
             h.append(run([*cmd, "--help"], env=env))
-        res["help"] = with_load(h, hl, target_s=TARGETS["help_s"])
-        s, sl = [], []
+            hc.append(CPU[-1])
+        res["help"] = with_load(h, hl, hc, target_s=TARGETS["help_s"])
+        s, sl, sc = [], [], []
         for _ in range(args.startup_repeats):
             sl.append(la())
             s.append(run([*cmd, "simulate", "--cycle", "udds"], env=env))
-        res["simulate_udds_warm"] = with_load(s, sl, target_s=TARGETS["simulate_warm_s"])
-        p, pl = [], []
+            sc.append(CPU[-1])
+        res["simulate_udds_warm"] = with_load(s, sl, sc, target_s=TARGETS["simulate_warm_s"])
+        p, pl, pc = [], [], []
         for _ in range(args.repeats):
             pl.append(la())
             p.append(run([*cmd, "predict", "--segments", str(segs), "--out", str(t / "seg_out.parquet")], env=env))
-        res["predict_segments_1e6"] = with_load(p, pl, rows=m, target_s=TARGETS["first_segments_s"])
+            pc.append(CPU[-1])
+        res["predict_segments_1e6"] = with_load(p, pl, pc, rows=m, target_s=TARGETS["first_segments_s"])
 
         timed_fs, fs_note = fastsim_loop(args.fastsim_n)
         out["fastsim"] = fs_note
         walls: dict[str, list[float]] = {"backward": [], "forward": [], "fastsim": []}
         loads: dict[str, list[float]] = {k: [] for k in walls}
+        cpus: dict[str, list[float]] = {k: [] for k in walls}
         for i in range(args.repeats):
             if timed_fs is not None:
                 loads["fastsim"].append(la())
                 walls["fastsim"].append(timed_fs())
+                cpus["fastsim"].append(CPU[-1])
             for engine in ("backward", "forward"):
                 log(f"simulate --scenarios {args.n:,} ({engine}), repeat {i + 1}/{args.repeats}")
                 loads[engine].append(la())
                 walls[engine].append(
                     run([*sim, "--engine", engine, "--out", str(t / f"out_{engine}.parquet")], env=env, timeout=3600)
                 )
+                cpus[engine].append(CPU[-1])
         fs_rate = None
         if walls["fastsim"]:
             fs_rates = [args.fastsim_n * UDDS_S / w for w in walls["fastsim"]]
             fs_rate = float(np.median(fs_rates))
             res["fastsim_loop"] = with_load(
-                walls["fastsim"], loads["fastsim"], vehicle_seconds_per_second=stats(fs_rates), runs=args.fastsim_n
+                walls["fastsim"],
+                loads["fastsim"],
+                cpus["fastsim"],
+                vehicle_seconds_per_second=stats(fs_rates),
+                runs=args.fastsim_n,
             )
         for engine in ("backward", "forward"):
             rates = [args.n * UDDS_S / w for w in walls[engine]]
-            row = with_load(walls[engine], loads[engine], vehicle_seconds_per_second=stats(rates))
+            row = with_load(walls[engine], loads[engine], cpus[engine], vehicle_seconds_per_second=stats(rates))
             if fs_rate:
                 row["ratio_vs_fastsim"] = float(np.median(rates)) / fs_rate
                 row["ratio_range"] = [min(rates) / max(fs_rates), max(rates) / min(fs_rates)]
@@ -249,16 +275,18 @@ def main(argv: list[str] | None = None) -> dict:
                 cold_env = dict(env, NUMBA_CACHE_DIR=cache)
                 l0 = la()
                 w = run([*cmd, "warmup"], env=cold_env, timeout=3600)
-                res["warmup_cold"] = with_load([w], [l0])
+                res["warmup_cold"] = with_load([w], [l0], [CPU[-1]])
                 l1 = la()
                 first = run([*cmd, "simulate", "--cycle", "udds"], env=cold_env)
-                res["first_simulate_after_warmup"] = with_load([first], [l1], target_s=TARGETS["first_simulate_s"])
+                res["first_simulate_after_warmup"] = with_load(
+                    [first], [l1], [CPU[-1]], target_s=TARGETS["first_simulate_s"]
+                )
                 l2 = la()
                 first_seg = run(
                     [*cmd, "predict", "--segments", str(segs), "--out", str(t / "seg_cold.parquet")], env=cold_env
                 )
                 res["first_segments_after_warmup"] = with_load(
-                    [first_seg], [l2], rows=m, target_s=TARGETS["first_segments_s"]
+                    [first_seg], [l2], [CPU[-1]], rows=m, target_s=TARGETS["first_segments_s"]
                 )
 
     log("backward kernel, one thread")

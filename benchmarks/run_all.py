@@ -529,7 +529,8 @@ def command_section(cm: dict, skipped: list[str]) -> list[str]:
         v = rr.get(key)
         if v and "median" in v:
             t, verdict_ = le(v)
-            rows.append([label, fmt_stats(v, " s"), lo(v), t, verdict_])
+            cpu = f"; CPU {fmt_stats(v['cpu_seconds'], ' s')}" if v.get("cpu_seconds") else ""
+            rows.append([label, fmt_stats(v, " s") + cpu, lo(v), t, verdict_])
     fs_ = rr.get("fastsim_loop")
     if fs_:
         rows.append(
@@ -548,7 +549,8 @@ def command_section(cm: dict, skipped: list[str]) -> list[str]:
         rows.append(
             [
                 f"`simulate --scenarios` {engine}, whole process",
-                f"{fmt_stats(v, ' s')}; {fmt_stats(v['vehicle_seconds_per_second'], ' M', 1e-6)} vehicle-s/s",
+                f"{fmt_stats(v, ' s')}; {fmt_stats(v['vehicle_seconds_per_second'], ' M', 1e-6)} vehicle-s/s"
+                + (f"; CPU {fmt_stats(v['cpu_seconds'], ' s')}" if v.get("cpu_seconds") else ""),
                 lo(v),
                 "",
                 "",
