@@ -191,10 +191,6 @@ __all__ = [  # the layouts and the step of the chain, and the engines' loops
 pi_command = njit(cache=True, nogil=True, inline="always")(driver.pi_command)
 pedals = njit(cache=True, nogil=True, inline="always")(driver.pedals)
 _jit = njit(cache=True, nogil=True, inline="always")
-# A loop that several kernels run (serial, parallel, recorded) is compiled once, as its own cached function,
-# rather than inlined into each: the chain it inlines is the bulk of the compile time, and a call per block of
-# scenarios costs nothing beside the steps inside it.
-_shared = njit(cache=True, nogil=True)
 
 # --- the per-step quantities of a trace that every scenario shares (rows of trace_steps) -----------------
 (TR_DT, TR_V, TR_A, TR_W, TR_RW, TR_GRADE, TR_TENV, TR_FADE, N_TR) = range(9)
@@ -300,7 +296,7 @@ BLOCK = 4
 overlaps them instead of waiting on one scenario's battery -> current -> SOC chain at every step."""
 
 
-@_shared
+@_jit
 def _run_backward_block(speed, tr, vp, scen, s0, s1, loss_tbl, ocv_tbl, r_tbl, out):
     """Backward engine, summaries only, for scenarios ``s0 <= s < s1`` (at most BLOCK) stepped together."""
     nb = s1 - s0
@@ -389,7 +385,7 @@ def backward_record(time_s, speed, grade, vp, sc, loss_tbl, ocv_tbl, r_tbl):
     return acc, recs
 
 
-@_shared
+@_jit
 def _run_forward_one(time_s, vref, grade, vp, sc, loss_tbl, ocv_tbl, r_tbl, n_sub, acc, recs, record):
     """PI driver (eq. 1) and vehicle dynamics integrated over ``n_sub`` sub-steps per trace step.
 
