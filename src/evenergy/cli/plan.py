@@ -1,4 +1,4 @@
-"""``evenergy plan``: charging stops for a route (a GPX file) with a list of chargers."""
+"""``evenergy plan``: charging stops for a route (a GPX or GeoJSON file, or a router's) with a list of chargers."""
 
 from __future__ import annotations
 
@@ -16,7 +16,9 @@ def register(app: typer.Typer) -> None:
 
     @app.command("plan")
     def plan_cmd(
-        route: Path = typer.Argument(..., help="the route: a GPX file (track or route)"),
+        route: Optional[Path] = typer.Argument(
+            None, help="the route: a GPX file (track or route) or a GeoJSON line; or --router with --from/--to"
+        ),
         vehicle: str = typer.Option(..., "--vehicle", "-v", help="preset name or vehicle TOML file"),
         soc: float = typer.Option(..., "--soc", help="SOC at the start, percent (0-100)"),
         chargers: Path = typer.Option(
@@ -29,6 +31,14 @@ def register(app: typer.Typer) -> None:
             100.0, "--max-charge-soc", help="highest SOC to charge to, percent (0-100)"
         ),
         price: Optional[float] = typer.Option(None, "--price-per-kwh", help="price where a charger gives none"),
+        home_price: Optional[float] = typer.Option(
+            None, "--home-price-per-kwh", help="home tariff for the starting charge (default --price-per-kwh)"
+        ),
+        router: Optional[str] = typer.Option(None, "--router", help="OSRM-compatible router URL for --from/--to"),
+        origin: Optional[str] = typer.Option(None, "--from", help="start LAT,LON (with --router)"),
+        destination: Optional[str] = typer.Option(None, "--to", help="destination LAT,LON (with --router)"),
+        router_timeout_s: float = typer.Option(30.0, "--router-timeout-s", help="seconds to wait for the router"),
+        dem: Optional[Path] = typer.Option(None, "--dem", help="DEM raster (GeoTIFF) for a route without elevation"),
         temp_c: float = typer.Option(20.0, "--temp-c", help="ambient temperature for the energy, deg C"),
         battery_temp_c: Optional[float] = typer.Option(None, "--battery-temp-c", help="battery temperature, deg C"),
         speed_kmh: Optional[float] = typer.Option(None, "--speed-kmh", help="speed of an untimed route without limits"),
@@ -39,7 +49,8 @@ def register(app: typer.Typer) -> None:
         """Plan the charging stops that make a trip fastest (driving + charging + detours)."""
         from evenergy._util.io import atomic_path
         from evenergy.cli.common import _print_json, _table
-        from evenergy.predict.plan import plan_route, read_chargers, route_from_gpx
+        from evenergy.cli.routes import route_input
+        from evenergy.predict.plan import plan_route, read_chargers, route_from_trip
 
         soc0, reserve, top = (
             percent("--soc", soc),
@@ -47,7 +58,16 @@ def register(app: typer.Typer) -> None:
             percent("--max-charge-soc", max_charge_soc),
         )
         found = read_chargers(chargers)
-        rt = route_from_gpx(route, speed_kmh=speed_kmh)
+        g = route_input(route, router, origin, destination, speed_kmh=speed_kmh, dem=dem, timeout_s=router_timeout_s)
+        if g is None:
+            from evenergy.errors import EvEnergyError
+
+            raise EvEnergyError(
+                "plan: expected a route file (GPX or GeoJSON) or --router URL --from LAT,LON --to LAT,LON"
+            )
+        for w in g.warnings:
+            typer.echo(f"note: {w}", err=True)
+        rt = route_from_trip(g)
         p = plan_route(
             vehicle,
             rt,
@@ -56,6 +76,7 @@ def register(app: typer.Typer) -> None:
             reserve,
             max_charge_soc=top,
             price_per_kwh=price,
+            home_price_per_kwh=home_price,
             temp_c=temp_c,
             battery_temp_c=battery_temp_c,
             max_detour_km=max_detour_km,
@@ -89,7 +110,13 @@ def register(app: typer.Typer) -> None:
         typer.echo(
             f"{t['distance_km']:.1f} km in {t['total_time_s'] / 3600:.2f} h (driving {t['driving_time_s'] / 3600:.2f} h, "
             f"charging {t['charging_time_s'] / 60:.0f} min, detours {t['detour_time_s'] / 60:.0f} min); "
-            f"arrival at {100 * t['arrival_soc']:.0f} %; {t['energy_plug_kwh']:.1f} kWh at the plug{cost}"
+            f"arrival at {100 * t['arrival_soc']:.0f} %; {t['energy_plug_kwh']:.1f} kWh at the plug on the way{cost}"
+        )
+        home = "" if t["home_cost"] is None else f", {t['home_cost']:.2f} at {t['home_price_per_kwh']:g}/kWh"
+        trip_cost = "" if t["trip_cost"] is None else f"; trip cost {t['trip_cost']:.2f}"
+        typer.echo(
+            f"from the starting charge: {t['home_energy_battery_kwh']:.1f} kWh at the battery, "
+            f"{t['home_energy_plug_kwh']:.1f} kWh at the home plug{home}{trip_cost}"
         )
 
 

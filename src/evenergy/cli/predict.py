@@ -19,7 +19,9 @@ from evenergy.errors import EvEnergyError
 
 
 def predict_cmd(
-    trip: Optional[str] = typer.Argument(None, help="cycle name, speed-time table (.csv/.parquet) or GPX track"),
+    trip: Optional[str] = typer.Argument(
+        None, help="cycle name, speed-time table (.csv/.parquet), GPX track/route or GeoJSON line"
+    ),
     vehicle: str = typer.Option("renault-zoe-q210", "--vehicle", "-v", help="preset name or vehicle TOML file"),
     segments: Optional[Path] = typer.Option(
         None, "--segments", help="table of road segments (length_m, speed_kmh, grade_pct[, temp_c, stops, idle_s])"
@@ -70,6 +72,18 @@ def predict_cmd(
     partition_on: Optional[str] = typer.Option(
         None, "--partition-on", help="hive partition column of the output directory"
     ),
+    price_per_kwh: Optional[float] = typer.Option(
+        None, "--price-per-kwh", help="price of the energy at the plug, per kWh (gives the cost)"
+    ),
+    charge_mode: str = typer.Option("ac", "--charge-mode", help="ac (home) | dc: charger efficiency for plug energy"),
+    geojson: Optional[Path] = typer.Option(
+        None, "--geojson", help="write the route with per-point SOC, power and energy as GeoJSON"
+    ),
+    dem: Optional[Path] = typer.Option(None, "--dem", help="DEM raster (GeoTIFF) for a route without elevation"),
+    router: Optional[str] = typer.Option(None, "--router", help="OSRM-compatible router URL for --from/--to"),
+    origin: Optional[str] = typer.Option(None, "--from", help="start LAT,LON (with --router)"),
+    destination: Optional[str] = typer.Option(None, "--to", help="destination LAT,LON (with --router)"),
+    router_timeout_s: float = typer.Option(30.0, "--router-timeout-s", help="seconds to wait for the router"),
 ) -> None:
     """Predict a trip's energy, consumption and SOC on arrival (or the energy of road segments)."""
     from evenergy import predict as P
@@ -137,13 +151,21 @@ def predict_cmd(
                 f"[{info['interval_kwh'][0]:.3f}, {info['interval_kwh'][1]:.3f}]" + (f" -> {out}" if out else "")
             )
         return
-    if trip is None:
+    from evenergy.cli.routes import route_input
+    from evenergy.predict.route import trip_from_route
+
+    if charge_mode not in ("ac", "dc"):
+        raise EvEnergyError(f"--charge-mode: expected ac or dc, found {charge_mode!r}")
+    g = route_input(trip, router, origin, destination, speed_kmh=speed_kmh, dem=dem, timeout_s=router_timeout_s)
+    if trip is None and g is None:
         raise EvEnergyError(
-            "predict: expected a trip (cycle name, .csv/.parquet trace or .gpx track) or --segments FILE"
+            "predict: expected a trip (cycle name, .csv/.parquet trace, .gpx or .geojson route), "
+            "--router URL --from LAT,LON --to LAT,LON, or --segments FILE"
         )
+    the_trip: Any = trip if g is None else trip_from_route(g, "router" if router else "route")
     pred = P.predict_trip(
         vehicle,
-        trip,
+        the_trip,
         soc0=_soc_frac("--soc", soc),
         reserve=_soc_frac("--reserve-pct", reserve_pct),
         temp_c=temp_c,
@@ -158,7 +180,14 @@ def predict_cmd(
         engine=engine,
         confidence=confidence,
         speed_kmh=speed_kmh,
+        dem=dem if g is None else None,
+        price_per_kwh=price_per_kwh,
+        charge_mode=charge_mode,
     )
+    if geojson is not None:
+        from evenergy.predict.geojson import trip_geojson, write_geojson
+
+        write_geojson(trip_geojson(pred), geojson)
     if out is not None:
         write_table(pred.timeseries, out)
     if plot is not None:
@@ -176,6 +205,11 @@ def predict_cmd(
         ["duration min", s["duration_s"] / 60.0],
         ["energy kWh", s["energy_kwh"]],
         [f"interval kWh ({s['interval_confidence'] * 100:.0f} %)", f"{lo:.3f} .. {hi:.3f}"],
+        [
+            f"energy at the plug kWh ({s['charge_mode'].upper()}, efficiency {s['charge_efficiency']:.2f})",
+            s["energy_plug_kwh"],
+        ],
+        *([[f"cost at {s['price_per_kwh']:g}/kWh", f"{s['cost']:.2f}"]] if s["cost"] is not None else []),
         ["consumption Wh/km", s["consumption_wh_per_km"]],
         ["SOC start %", s["soc_start"] * 100],
         ["SOC end %", s["soc_end"] * 100],
@@ -207,6 +241,10 @@ def range_cmd(
     congestion: float = typer.Option(0.0, "--congestion", help="congestion 0 .. 1"),
     no_hvac: bool = typer.Option(False, "--no-hvac", help="switch the HVAC model off"),
     table: bool = typer.Option(False, "--table", help="also print range versus steady speed and versus temperature"),
+    price_per_kwh: Optional[float] = typer.Option(
+        None, "--price-per-kwh", help="price of the energy at the plug, per kWh (gives the cost)"
+    ),
+    charge_mode: str = typer.Option("ac", "--charge-mode", help="ac (home) | dc: charger efficiency for plug energy"),
     plot: Optional[Path] = typer.Option(None, "--plot", help="draw range versus speed and temperature to this file"),
     as_json: bool = typer.Option(False, "--json", help="print JSON"),
 ) -> None:
@@ -225,7 +263,17 @@ def range_cmd(
         surface=surface,
         hvac=not no_hvac,
     )
-    r = P.predict_range(vehicle, cycle=pattern, style=style, congestion=congestion, **kw)
+    if charge_mode not in ("ac", "dc"):
+        raise EvEnergyError(f"--charge-mode: expected ac or dc, found {charge_mode!r}")
+    r = P.predict_range(
+        vehicle,
+        cycle=pattern,
+        style=style,
+        congestion=congestion,
+        price_per_kwh=price_per_kwh,
+        charge_mode=charge_mode,
+        **kw,
+    )
     d = dict(r.summary)
     by_speed: Any = None
     by_temp: Any = None
@@ -249,6 +297,15 @@ def range_cmd(
     typer.echo(
         f"{d['vehicle']} from {soc:g} % on {d['cycle']} at {temp_c:g} C: {r.range_km:.1f} km "
         f"[{lo:.1f}, {hi:.1f}] ({r.consumption_wh_per_km:.0f} Wh/km; interval: {d['interval_source']})"
+    )
+    cost = (
+        ""
+        if d["cost"] is None
+        else (f"; cost {d['cost']:.2f} at {d['price_per_kwh']:g}/kWh ({d['cost_per_100km']:.2f} per 100 km)")
+    )
+    typer.echo(
+        f"energy {d['energy_kwh']:.2f} kWh at the battery, {d['energy_plug_kwh']:.2f} kWh at the plug "
+        f"({d['charge_mode'].upper()}, efficiency {d['charge_efficiency']:.2f}){cost}"
     )
     if by_speed is not None:
         _table(

@@ -1,9 +1,11 @@
-"""GPX tracks as trips: distance, elevation, heading and a speed trace for the engines.
+"""GPX tracks and routes as trips: distance, elevation, heading and a speed trace for the engines.
 
-A GPX file (1.0 or 1.1) is read with ``gpxpy``; the points of all its tracks (or, if it has none, of
-its routes) are taken in order as one trip. Distances are great-circle distances between consecutive
-points (haversine on a sphere of the mean Earth radius, IUGG 6 371 008.8 m), the heading of each leg is
-its initial great-circle bearing (degrees clockwise from true north).
+A GPX file (1.0 or 1.1) is read with ``gpxpy``; the points of all its tracks (``<trk>``; or, if it has
+none, of its routes, ``<rte>``) are taken in order as one trip. :func:`trip_from_points` applies the same
+rules to points from elsewhere (a GeoJSON line, :mod:`evenergy.cycles.geojson`; a router's answer).
+Distances and headings are geodesics on the WGS84 ellipsoid (GeographicLib, :func:`geodesic_legs`):
+the length of each leg and its initial bearing (degrees clockwise from true north).
+:func:`haversine_m` (a sphere of the mean Earth radius) stays for callers that want the sphere.
 
 Speed
 -----
@@ -22,7 +24,9 @@ Elevation
 ---------
 ``<ele>`` gives the grade, taken over distance by :func:`evenergy.cycles.grade.grade_from_trace`
 (a least-squares slope over ``elevation_window_m`` of road). Points missing an elevation are filled by
-interpolation along the distance; a track with no elevation at all is driven flat, with a warning.
+interpolation along the distance -- or, given a DEM raster (``dem=``, :mod:`evenergy.cycles.dem`), from the
+raster's heights at those points; a track with no elevation at all and no DEM is driven flat, with a
+warning that says so.
 """
 
 from __future__ import annotations
@@ -62,6 +66,12 @@ class GpxTrip:
     timed: bool
     warnings: list[str] = field(default_factory=list)
     source: str = ""
+    lat_deg: np.ndarray | None = None  # per sample
+    lon_deg: np.ndarray | None = None
+    point_lat_deg: np.ndarray | None = None  # per point of the input
+    point_lon_deg: np.ndarray | None = None
+    point_distance_m: np.ndarray | None = None
+    point_elevation_m: np.ndarray | None = None  # None for a route driven flat
 
     def to_trace(self) -> Cycle:
         """The track as a :class:`Cycle` (time, speed and grade)."""
@@ -222,12 +232,16 @@ def read_gpx(
     decel_mps2: float = DEFAULT_DECEL_MPS2,
     smooth_s: float = DEFAULT_SMOOTH_S,
     step_m: float = DEFAULT_STEP_M,
+    dem=None,
 ) -> GpxTrip:
-    """Read a GPX file into a :class:`GpxTrip` (see the module documentation for the rules)."""
+    """Read a GPX file into a :class:`GpxTrip` (see the module documentation for the rules).
+
+    The points of its tracks (``<trk>``) are taken, or where it has none those of its routes (``<rte>``).
+    ``dem``: a raster file (GeoTIFF) whose heights fill the points without ``<ele>``
+    (:mod:`evenergy.cycles.dem`).
+    """
     import gpxpy
     import gpxpy.gpx
-
-    from evenergy.cycles.grade import grade_from_trace
 
     path = Path(path)
     if not path.is_file():
@@ -238,33 +252,114 @@ def read_gpx(
     except (gpxpy.gpx.GPXException, ValueError, UnicodeDecodeError) as exc:
         raise CycleError(f"{path}: not a readable GPX file ({' '.join(str(exc).split())})") from None
     pts = [p for trk in g.tracks for seg in trk.segments for p in seg.points]
+    kind = "track"
     if not pts:
         pts = [p for rte in g.routes for p in rte.points]
+        kind = "route"
     if len(pts) < 2:
         raise CycleError(f"{path}: expected a track or route of at least 2 points, found {len(pts)}")
-    warnings: list[str] = []
     lat, lon, ele = _check_points(pts, path)
-    seg = haversine_m(lat, lon)
+    if kind == "track":
+        name = (g.tracks[0].name if g.tracks and g.tracks[0].name else None) or path.stem
+    else:
+        name = (g.routes[0].name if g.routes and g.routes[0].name else None) or path.stem
+    return trip_from_points(
+        lat,
+        lon,
+        ele,
+        times=[p.time for p in pts],
+        limits_kmh=[_ext_speed_kmh(p) for p in pts],
+        name=str(name),
+        label=str(path),
+        speed_kmh=speed_kmh,
+        elevation_window_m=elevation_window_m,
+        accel_mps2=accel_mps2,
+        decel_mps2=decel_mps2,
+        smooth_s=smooth_s,
+        step_m=step_m,
+        dem=dem,
+    )
+
+
+def geodesic_legs(lat_deg, lon_deg) -> tuple[np.ndarray, np.ndarray]:
+    """Length (m) and initial bearing (degrees clockwise from north, 0-360) of each leg between
+    consecutive points, on the WGS84 ellipsoid (GeographicLib: C. F. F. Karney, "Algorithms for
+    geodesics", J. Geodesy 87 (2013) 43-55)."""
+    from geographiclib.geodesic import Geodesic
+
+    geod = Geodesic.WGS84
+    la = np.asarray(lat_deg, dtype=float)
+    lo = np.asarray(lon_deg, dtype=float)
+    n = max(len(la) - 1, 0)
+    s = np.empty(n)
+    az = np.empty(n)
+    mask = Geodesic.DISTANCE | Geodesic.AZIMUTH
+    for k in range(n):
+        r = geod.Inverse(float(la[k]), float(lo[k]), float(la[k + 1]), float(lo[k + 1]), mask)
+        s[k] = r["s12"]
+        az[k] = r["azi1"] % 360.0
+    return s, az
+
+
+def trip_from_points(
+    lat,
+    lon,
+    ele=None,
+    *,
+    times=None,
+    limits_kmh=None,
+    name: str = "route",
+    label: str = "route",
+    speed_kmh: float | None = None,
+    elevation_window_m: float = 200.0,
+    accel_mps2: float = DEFAULT_ACCEL_MPS2,
+    decel_mps2: float = DEFAULT_DECEL_MPS2,
+    smooth_s: float = DEFAULT_SMOOTH_S,
+    step_m: float = DEFAULT_STEP_M,
+    dem=None,
+    source: str | None = None,
+) -> GpxTrip:
+    """A :class:`GpxTrip` from points (degrees; elevation in m, NaN where absent), with the rules of the
+    module documentation: ``times`` (datetimes, one per point, or None) for a timed track, else
+    ``limits_kmh`` (one per point, None where absent) and ``speed_kmh`` for the speed profile.
+    ``label`` names the input in messages (a file, a router URL). Distances and headings are geodesics on
+    the WGS84 ellipsoid (:func:`geodesic_legs`). ``dem``: a raster whose heights fill the points without
+    an elevation (all of them for a track without any)."""
+    from evenergy.cycles.grade import grade_from_trace
+
+    lat = np.asarray(lat, dtype=float)
+    lon = np.asarray(lon, dtype=float)
+    n_pts = len(lat)
+    ele = np.full(n_pts, np.nan) if ele is None else np.asarray(ele, dtype=float)
+    if n_pts < 2:
+        raise CycleError(f"{label}: expected a track or route of at least 2 points, found {n_pts}")
+    warnings: list[str] = []
+    seg, head_legs = geodesic_legs(lat, lon)
     s_pts = np.concatenate([[0.0], np.cumsum(seg)])
     if s_pts[-1] <= 0:
-        raise CycleError(f"{path}: the track does not move (all {len(pts)} points at one place)")
-    head_legs = bearing_deg(lat, lon)
+        raise CycleError(f"{label}: the track does not move (all {n_pts} points at one place)")
 
+    missing = ~np.isfinite(ele)
+    if missing.any() and dem is not None:
+        from evenergy.cycles.dem import elevation_from_dem
+
+        ele = ele.copy()
+        ele[missing] = elevation_from_dem(dem, lat[missing], lon[missing], first_point=np.flatnonzero(missing))
+        warnings.append(f"{label}: elevation of {int(missing.sum())} point(s) from the DEM {dem} (bilinear)")
     has_ele = bool(np.isfinite(ele).any())
     if not has_ele:
-        warnings.append(f"{path}: no elevation in the track; the road is taken as flat")
+        warnings.append(f"{label}: no elevation in the route and no DEM (--dem FILE.tif): the route is driven flat")
         ele = np.zeros_like(s_pts)
     elif not np.isfinite(ele).all():
         n_miss = int((~np.isfinite(ele)).sum())
-        warnings.append(f"{path}: {n_miss} point(s) without elevation, interpolated along the distance")
+        warnings.append(f"{label}: {n_miss} point(s) without elevation, interpolated along the distance")
         ok = np.isfinite(ele)
         ele = np.interp(s_pts, s_pts[ok], ele[ok])
 
-    times = [p.time for p in pts]
+    times = list(times) if times is not None else [None] * n_pts
     timed = all(t is not None for t in times)
     if any(t is not None for t in times) and not timed:
-        warnings.append(f"{path}: some points have no time; timestamps ignored, speeds from limits")
-    name = (g.tracks[0].name if g.tracks and g.tracks[0].name else None) or path.stem
+        warnings.append(f"{label}: some points have no time; timestamps ignored, speeds from limits")
 
     if timed:
         t0 = times[0]
@@ -273,13 +368,13 @@ def read_gpx(
         if back.any():
             i = int(np.argmax(back)) + 1
             raise CycleError(
-                f"{path}, point {i + 1}: expected non-decreasing time, found {times[i]} after {times[i - 1]}"
+                f"{label}, point {i + 1}: expected non-decreasing time, found {times[i]} after {times[i - 1]}"
             )
         # several fixes at one instant: keep the last position of that instant
         last = np.concatenate([np.diff(t_pts) > 0, [True]])
         t_u, s_u = t_pts[last], s_pts[last]
         if len(t_u) < 2:
-            raise CycleError(f"{path}: expected timestamps spanning some time, found all points at {times[0]}")
+            raise CycleError(f"{label}: expected timestamps spanning some time, found all points at {times[0]}")
         n = int(math.floor(t_u[-1] - t_u[0])) + 1
         tg = t_u[0] + np.arange(n, dtype=float)
         if tg[-1] < t_u[-1]:
@@ -295,11 +390,13 @@ def read_gpx(
         speed = np.maximum(v, 0.0)
         s_samp = sg
     else:
-        lim = np.array([_ext_speed_kmh(p) for p in pts], dtype=object)
-        lim = np.array([np.nan if x is None else float(x) for x in lim], dtype=float)
+        raw = [None] * n_pts if limits_kmh is None else list(limits_kmh)
+        lim = np.array([np.nan if x is None else float(x) for x in raw], dtype=float)
         if np.isnan(lim).all():
             if speed_kmh is None:
-                raise CycleError(f"{path}: the track has no timestamps and no speed limits; give a speed (--speed-kmh)")
+                raise CycleError(
+                    f"{label}: the track has no timestamps and no speed limits; give a speed (--speed-kmh)"
+                )
             lim[:] = speed_kmh
         else:
             if np.isnan(lim[0]):
@@ -311,7 +408,7 @@ def read_gpx(
             lim = lim[np.maximum.accumulate(idx)]
         if not (np.all(lim > 0) and np.all(np.isfinite(lim))):
             i = int(np.argmax(~(lim > 0) | ~np.isfinite(lim)))
-            raise CycleError(f"{path}, point {i + 1}: expected a speed > 0 km/h, found {lim[i]:g}")
+            raise CycleError(f"{label}, point {i + 1}: expected a speed > 0 km/h, found {lim[i]:g}")
         # distance grid: the points plus a regular step; each leg at the limit of its first point
         grid = distance_grid(s_pts, s_pts[-1], step_m)
         leg = np.clip(np.searchsorted(s_pts, grid, side="right") - 1, 0, len(s_pts) - 2)
@@ -329,6 +426,8 @@ def read_gpx(
     leg = np.clip(np.searchsorted(s_pts, s_samp, side="right") - 1, 0, len(s_pts) - 2)
     heading = head_legs[leg]
     grade = grade_from_trace(time_s, speed, z, window_m=elevation_window_m) if has_ele else np.zeros_like(z)
+    # positions of the samples: linear along each leg between its end points
+    f = np.clip((s_samp - s_pts[leg]) / np.where(seg[leg] > 0, seg[leg], 1.0), 0.0, 1.0)
     return GpxTrip(
         name=str(name),
         time_s=time_s,
@@ -340,7 +439,13 @@ def read_gpx(
         has_elevation=has_ele,
         timed=timed,
         warnings=warnings,
-        source=f"file {path}",
+        source=f"file {label}" if source is None else source,
+        lat_deg=lat[leg] + f * (lat[leg + 1] - lat[leg]),
+        lon_deg=lon[leg] + f * (lon[leg + 1] - lon[leg]),
+        point_lat_deg=lat,
+        point_lon_deg=lon,
+        point_distance_m=s_pts,
+        point_elevation_m=ele if has_ele else None,
     )
 
 
@@ -358,4 +463,6 @@ __all__ = [
     "distance_grid",
     "trace_from_distance_profile",
     "read_gpx",
+    "geodesic_legs",
+    "trip_from_points",
 ]

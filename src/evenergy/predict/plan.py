@@ -1,7 +1,7 @@
 """Charging stops for a route: where to stop, how long to charge, what it costs.
 
-:func:`plan_route` takes a route (points with latitude and longitude; :func:`route_from_gpx` reads a GPX
-file), a list of chargers (:func:`read_chargers`: CSV, GeoJSON or an Open Charge Map export), the
+:func:`plan_route` takes a route (points with latitude and longitude; :func:`route_from_file` reads a GPX
+or GeoJSON file, :func:`route_from_trip` takes a router's route), a list of chargers (:func:`read_chargers`: CSV, GeoJSON or an Open Charge Map export), the
 starting SOC and the reserve that must remain on arrival everywhere, and returns the stops that make the
 trip fastest: driving + charging + the detours to the chargers.
 
@@ -409,29 +409,32 @@ class Route:
         return pd.DataFrame({"length_m": length, "speed_kmh": v, "grade_pct": g})
 
 
-def route_from_gpx(path, *, speed_kmh: float | None = None) -> Route:
-    """A :class:`Route` from a GPX track or route: points, elevations, and section times from
-    :func:`evenergy.cycles.gpx.read_gpx` (its timestamps, or its speed profile for a planned route)."""
-    import gpxpy
-
-    from evenergy.cycles.gpx import haversine_m, read_gpx
-
-    trip = read_gpx(path, speed_kmh=speed_kmh)
-    with open(path, encoding="utf-8") as f:
-        g = gpxpy.parse(f)
-    pts: list[gpxpy.gpx.GPXTrackPoint | gpxpy.gpx.GPXRoutePoint]
-    pts = [p for trk in g.tracks for seg in trk.segments for p in seg.points]
-    if not pts:
-        pts = [p for rte in g.routes for p in rte.points]
-    lat = np.array([p.latitude for p in pts], dtype=float)
-    lon = np.array([p.longitude for p in pts], dtype=float)
-    s = np.concatenate([[0.0], np.cumsum(haversine_m(lat, lon))])
+def route_from_trip(trip) -> Route:
+    """A :class:`Route` from a :class:`evenergy.cycles.gpx.GpxTrip` (a GPX or GeoJSON file, a router's
+    answer): its points, geodesic distances and elevations, and the section times of its speed trace
+    (its timestamps, or its speed profile for a planned route)."""
+    lat = np.asarray(trip.point_lat_deg, dtype=float)
+    lon = np.asarray(trip.point_lon_deg, dtype=float)
+    s = np.asarray(trip.point_distance_m, dtype=float)
     ds = np.asarray(trip.distance_m, dtype=float)
     ts = np.asarray(trip.time_s, dtype=float)
     keep = np.concatenate([[True], np.diff(ds) > 0])
     t_pts = np.interp(s, np.maximum.accumulate(ds[keep]), ts[keep])
-    ele = None if not trip.has_elevation else np.interp(s, ds[keep], np.asarray(trip.elevation_m)[keep])
-    return Route(trip.name, lat, lon, s, np.maximum(np.diff(t_pts), 0.0), ele, source=f"file {path}")
+    ele = None if trip.point_elevation_m is None else np.asarray(trip.point_elevation_m, dtype=float)
+    return Route(trip.name, lat, lon, s, np.maximum(np.diff(t_pts), 0.0), ele, source=trip.source)
+
+
+def route_from_file(path, *, speed_kmh: float | None = None, dem=None) -> Route:
+    """A :class:`Route` from a GPX (track or route) or GeoJSON (LineString, MultiLineString, Feature,
+    FeatureCollection) file; ``dem`` fills missing elevations (:mod:`evenergy.cycles.dem`)."""
+    from evenergy.predict.route import read_route
+
+    return route_from_trip(read_route(path, speed_kmh=speed_kmh, dem=dem))
+
+
+def route_from_gpx(path, *, speed_kmh: float | None = None, dem=None) -> Route:
+    """A :class:`Route` from a GPX track or route (:func:`route_from_file`)."""
+    return route_from_file(path, speed_kmh=speed_kmh, dem=dem)
 
 
 def route_from_table(points: pd.DataFrame, name: str = "route") -> Route:
@@ -526,6 +529,7 @@ class RoutePlan:
     totals: dict
     skipped: dict = field(default_factory=dict)
     path: list[tuple[float, float]] = field(default_factory=list, repr=False)
+    profile: dict = field(default_factory=dict, repr=False)  # per route point: distance, SOC, power, energy
 
     def to_dict(self) -> dict:
         return {
@@ -544,7 +548,13 @@ class RoutePlan:
             {
                 "type": "Feature",
                 "geometry": {"type": "LineString", "coordinates": [[lon, lat] for lat, lon in self.path]},
-                "properties": {"kind": "route", "name": self.route, "vehicle": self.vehicle, **self.totals},
+                "properties": {
+                    "kind": "route",
+                    "name": self.route,
+                    "vehicle": self.vehicle,
+                    **self.totals,
+                    **({"coordinateProperties": self.profile} if self.profile else {}),
+                },
             }
         ]
         for k, st in enumerate(self.stops, start=1):
@@ -594,6 +604,7 @@ def plan_route(
     max_charge_soc: float = 1.0,
     soc_step: float = 0.01,
     price_per_kwh: float | None = None,
+    home_price_per_kwh: float | None = None,
     max_detour_km: float = DEFAULT_MAX_DETOUR_KM,
     detour_factor: float = DEFAULT_DETOUR_FACTOR,
     detour_speed_kmh: float = DEFAULT_DETOUR_SPEED_KMH,
@@ -602,11 +613,20 @@ def plan_route(
 ) -> RoutePlan:
     """The fastest charging plan for ``vehicle`` on ``route`` (see the module documentation).
 
-    ``route``: a :class:`Route`, a table of points (:func:`route_from_table`) or a GPX file.
+    ``route``: a :class:`Route`, a table of points (:func:`route_from_table`) or a GPX or GeoJSON file.
     ``soc0``, ``min_arrival_soc`` and ``max_charge_soc`` are displayed SOC as fractions. ``energy``: kWh
     per route section, or a callable of the route that returns them (default :func:`segment_energy` at
     ambient ``temp_c``). ``battery_temp_c`` derates the charging curves (default: none). A stop's cost is
     its plug energy at the charger's price, else at ``price_per_kwh``.
+
+    The starting charge is paid at home: ``home_energy_battery_kwh`` = capacity x (``soc0`` - arrival
+    SOC) is what the trip takes from it (the energy to put back at home to be where it started, 0 if it
+    arrives fuller), ``home_energy_plug_kwh`` that over the vehicle's AC efficiency, ``home_cost`` it at
+    ``home_price_per_kwh`` (default ``price_per_kwh``); ``trip_cost`` = the stops' ``cost`` + ``home_cost``
+    (None where a price is missing). The route's line in :meth:`RoutePlan.to_geojson` carries per point
+    (``coordinateProperties``): ``distance_km``, ``soc_pct``, ``energy_kwh`` (cumulative, detours
+    included) and ``p_batt_kw`` (mean battery power of the section that starts there; the last point
+    repeats the last section's).
     """
     from evenergy.vehicle.spec import load_vehicle
 
@@ -614,7 +634,7 @@ def plan_route(
     if isinstance(route, pd.DataFrame):
         route = route_from_table(route)
     elif not isinstance(route, Route):
-        route = route_from_gpx(route)
+        route = route_from_file(route)
     if not isinstance(chargers, (list, tuple)):
         chargers = read_chargers(chargers)
     for key, v, lo, hi in (
@@ -809,6 +829,32 @@ def plan_route(
         prev_i, prev_soc = pi, d
     legs.append(_leg(places, prev_i, n - 1, prev_soc, arrival_end, need, worst, t_at, det_t, cap))
     drive = float(t_at[-1])
+    # SOC and energy at each route point, from the last place left before it
+    stop_s = np.array([places[pi].s_m for pi, _, _ in chain])
+    stop_dep = np.array([float(levels[qi]) for _, qi, _ in chain])
+    stop_ret = np.array([det_e[pi] for pi, _, _ in chain])  # the way back from the charger to the route
+    stop_e = np.array([e_at[pi] for pi, _, _ in chain])
+    k_last = np.searchsorted(stop_s, route.distance_m, side="right") - 1
+    base_soc = np.where(k_last >= 0, stop_dep[np.maximum(k_last, 0)] if len(chain) else soc0, soc0)
+    base_e = np.where(k_last >= 0, stop_e[np.maximum(k_last, 0)] if len(chain) else 0.0, 0.0)
+    base_ret = np.where(k_last >= 0, stop_ret[np.maximum(k_last, 0)] if len(chain) else 0.0, 0.0)
+    soc_pts = base_soc - (base_ret + e_pts - base_e) / cap
+    det_cum = np.concatenate([[0.0], np.cumsum(2.0 * stop_ret)])
+    e_cum_pts = e_pts + det_cum[k_last + 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p_sec = np.where(route.duration_s > 0, e_sec / route.duration_s * 3600.0, 0.0)
+    p_pts = np.concatenate([p_sec, p_sec[-1:]])
+    profile = {
+        "distance_km": (route.distance_m / 1000.0).tolist(),
+        "soc_pct": (100.0 * soc_pts).tolist(),
+        "energy_kwh": e_cum_pts.tolist(),
+        "p_batt_kw": p_pts.tolist(),
+    }
+    home_price = price_per_kwh if home_price_per_kwh is None else home_price_per_kwh
+    if home_price is not None and not (home_price >= 0 and math.isfinite(home_price)):
+        raise ChargingError(f"home_price_per_kwh: expected a price >= 0 per kWh, found {home_price!r}")
+    home_b = max(cap * (soc0 - arrival_end), 0.0)
+    home_p = home_b / spec.charging_ac_efficiency
     totals = {
         "distance_km": route.length_m / 1000.0 + sum(s["detour_km"] for s in stops),
         "energy_kwh": float(e_pts[-1] + sum(2.0 * places[pi].detour_km * detour_kwh_per_km for pi, _, _ in chain)),
@@ -822,6 +868,12 @@ def plan_route(
         "energy_battery_charged_kwh": tot_batt,
         "energy_plug_kwh": tot_plug,
         "cost": tot_cost if cost_known else None,
+        "home_energy_battery_kwh": home_b,
+        "home_energy_plug_kwh": home_p,
+        "home_price_per_kwh": home_price,
+        "home_cost": None if home_price is None else home_p * home_price,
+        "trip_energy_plug_kwh": tot_plug + home_p,
+        "trip_cost": None if home_price is None or not cost_known else tot_cost + home_p * home_price,
     }
     return RoutePlan(
         vehicle=spec.name,
@@ -833,6 +885,7 @@ def plan_route(
         totals=totals,
         skipped=skipped,
         path=list(zip(route.lat.tolist(), route.lon.tolist())),
+        profile=profile,
     )
 
 
@@ -892,6 +945,8 @@ __all__ = [
     "parse_usage_cost",
     "read_chargers",
     "Route",
+    "route_from_trip",
+    "route_from_file",
     "route_from_gpx",
     "route_from_table",
     "segment_energy",

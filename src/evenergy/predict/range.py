@@ -122,6 +122,8 @@ def predict_range(
     confidence: float = 0.9,
     calibration=None,
     speed_kmh: float | None = None,
+    price_per_kwh: float | None = None,
+    charge_mode: str = "ac",
 ) -> RangeResult:
     """Remaining distance driving ``cycle`` repeated, or at a steady ``speed_kmh``, from ``soc0`` until the
     displayed SOC reaches ``reserve``, with the SOC-dependent battery (OCV, resistance) of the engine.
@@ -152,12 +154,19 @@ def predict_range(
         A calibration sidecar whose residuals give the interval.
     speed_kmh : float, optional
         A steady speed [km/h] instead of the cycle.
+    price_per_kwh : float, optional
+        Price of the energy at the plug [currency/kWh].
+    charge_mode : str
+        ``"ac"`` (home, default) or ``"dc"``: the charger efficiency for the energy at the plug.
 
     Returns
     -------
     RangeResult
         ``range_km`` [km] with ``interval_km`` [km] (the energy interval turned into distance,
-        range / (1 + error)), ``consumption_wh_per_km`` [Wh/km], ``energy_kwh`` [kWh] and ``summary``.
+        range / (1 + error)), ``consumption_wh_per_km`` [Wh/km], ``energy_kwh`` [kWh] and ``summary``,
+        which also holds ``energy_plug_kwh`` (the battery energy of the range over the charger
+        efficiency: what the plug delivers to put it back), ``cost`` and ``cost_per_100km`` (None
+        without a price).
 
     Examples
     --------
@@ -167,10 +176,12 @@ def predict_range(
     (143, [130, 159])
     """
     from evenergy.engine.simulation import Conditions
+    from evenergy.predict.charging import _check_price, plug_energy
     from evenergy.vehicle.spec import load_vehicle
 
     spec = load_vehicle(vehicle)
     _check_soc(soc0, reserve)
+    price = _check_price(price_per_kwh)
     if soc0 <= reserve:
         raise SimulationError(f"range: the SOC {soc0 * 100:g} % is not above the reserve {reserve * 100:g} %")
     cond = Conditions(
@@ -208,6 +219,17 @@ def predict_range(
             "interval_source": interval.source,
             "consumption_wh_per_km": r.consumption_wh_per_km,
             "energy_kwh": r.energy_kwh,
+        }
+    )
+    e_plug = plug_energy(spec, max(r.energy_kwh, 0.0), charge_mode)
+    r.summary.update(
+        {
+            "energy_plug_kwh": e_plug,
+            "charge_mode": charge_mode,
+            "charge_efficiency": spec.charging_dc_efficiency if charge_mode == "dc" else spec.charging_ac_efficiency,
+            "price_per_kwh": price,
+            "cost": None if price is None else e_plug * price,
+            "cost_per_100km": None if price is None or r.range_km <= 0 else e_plug * price / r.range_km * 100.0,
         }
     )
     return r

@@ -1,6 +1,13 @@
 """A trip ready for the engines (:class:`Trip`, :func:`load_trip`) and the knobs that reshape it:
 driving style (:func:`apply_style`), congestion (:func:`apply_congestion`) and the wind along a GPX
 track (:func:`wind_runs`). The factors are described in :mod:`evenergy.predict.trip`.
+
+Routes: a GPX track or route (``.gpx``), a GeoJSON LineString / MultiLineString / Feature /
+FeatureCollection (``.geojson``, ``.json``; :mod:`evenergy.cycles.geojson`), or a route asked from an
+OSRM-compatible router (:func:`evenergy.predict.router.router_trip`, passed in as a :class:`Trip` via
+:func:`trip_from_route`). Those carry latitude and longitude per sample (``lat_deg``, ``lon_deg``), which
+the GeoJSON output (:mod:`evenergy.predict.geojson`) needs. A DEM raster (``dem=``) fills the elevation
+where a route lacks it.
 """
 
 from __future__ import annotations
@@ -23,11 +30,13 @@ class Trip:
     """A trip ready for the engines: the trace and what is known along it."""
 
     trace: Any  # evenergy.engine.simulation.Trace
-    kind: str  # cycle | file | gpx | trace
+    kind: str  # cycle | file | gpx | geojson | router | trace
     heading_deg: np.ndarray | None = None
     elevation_m: np.ndarray | None = None
     warnings: list[str] = field(default_factory=list)
     source: str = ""
+    lat_deg: np.ndarray | None = None  # per sample, for routes with coordinates
+    lon_deg: np.ndarray | None = None
 
     @property
     def distance_m(self) -> np.ndarray:
@@ -44,19 +53,41 @@ def _elevation_from_grade(t, v, g) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(np.sin(gm) * np.diff(s))])
 
 
-def load_trip(trip, *, speed_kmh: float | None = None, elevation_window_m: float = 200.0) -> Trip:
-    """Turn a cycle name, a CSV/Parquet trace, a GPX file or a trace object into a :class:`Trip`."""
+def trip_from_route(g, kind: str = "gpx") -> Trip:
+    """A :class:`Trip` from a :class:`evenergy.cycles.gpx.GpxTrip` (a GPX file, GeoJSON or router route)."""
+    return Trip(g.to_trace(), kind, g.heading_deg, g.elevation_m, list(g.warnings), g.source, g.lat_deg, g.lon_deg)
+
+
+ROUTE_SUFFIXES = (".gpx", ".geojson", ".json")
+
+
+def read_route(path, *, speed_kmh: float | None = None, elevation_window_m: float = 200.0, dem=None):
+    """A GPX or GeoJSON route file as a :class:`evenergy.cycles.gpx.GpxTrip` (points, samples, warnings)."""
+    p = Path(str(path))
+    if p.suffix.lower() == ".gpx":
+        from evenergy.cycles.gpx import read_gpx
+
+        return read_gpx(p, speed_kmh=speed_kmh, elevation_window_m=elevation_window_m, dem=dem)
+    from evenergy.cycles.geojson import read_geojson_trip
+
+    return read_geojson_trip(p, speed_kmh=speed_kmh, elevation_window_m=elevation_window_m, dem=dem)
+
+
+def load_trip(trip, *, speed_kmh: float | None = None, elevation_window_m: float = 200.0, dem=None) -> Trip:
+    """Turn a cycle name, a CSV/Parquet trace, a GPX or GeoJSON route or a trace object into a :class:`Trip`.
+
+    ``dem``: a DEM raster that fills the elevation of a GPX/GeoJSON route where it has none."""
     from evenergy.engine.simulation import Trace, as_trace
 
     if isinstance(trip, Trip):
         return trip
     if isinstance(trip, (str, Path)):
         p = Path(str(trip))
-        if p.suffix.lower() == ".gpx":
-            from evenergy.cycles.gpx import read_gpx
-
-            g = read_gpx(p, speed_kmh=speed_kmh, elevation_window_m=elevation_window_m)
-            return Trip(g.to_trace(), "gpx", g.heading_deg, g.elevation_m, list(g.warnings), g.source)
+        if p.suffix.lower() in ROUTE_SUFFIXES:
+            g = read_route(p, speed_kmh=speed_kmh, elevation_window_m=elevation_window_m, dem=dem)
+            return trip_from_route(g, "gpx" if p.suffix.lower() == ".gpx" else "geojson")
+        if dem is not None:
+            raise SimulationError(f"--dem: only a GPX or GeoJSON route takes its elevation from a DEM, found {p}")
         if p.suffix.lower() in (".csv", ".parquet", ".pq") or p.is_file():
             from evenergy.cycles import load_cycle_file
 
@@ -88,6 +119,10 @@ def _regrade(trip: Trip, t_new, v_new, name=None) -> Trip:
     if trip.heading_deg is not None:
         k = np.clip(np.searchsorted(s_old, s_new, side="right") - 1, 0, len(s_old) - 1)
         head = trip.heading_deg[k]
+    lat = lon = None
+    if trip.lat_deg is not None and trip.lon_deg is not None:
+        lat = np.interp(s_new, s_old, trip.lat_deg)
+        lon = np.interp(s_new, s_old, trip.lon_deg)
     return Trip(
         Trace(name or tr.name, np.asarray(t_new, float), np.asarray(v_new, float), g),
         trip.kind,
@@ -95,6 +130,8 @@ def _regrade(trip: Trip, t_new, v_new, name=None) -> Trip:
         elev,
         list(trip.warnings),
         trip.source,
+        lat,
+        lon,
     )
 
 
@@ -253,6 +290,9 @@ def wind_runs(
 
 __all__ = [
     "Trip",
+    "ROUTE_SUFFIXES",
+    "trip_from_route",
+    "read_route",
     "load_trip",
     "STYLE_RANGE",
     "STYLE_ACCEL_THRESHOLD_MPS2",

@@ -101,6 +101,9 @@ def predict_trip(
     speed_kmh: float | None = None,
     battery_temp_c: float | None = None,
     elevation_window_m: float = 200.0,
+    dem=None,
+    price_per_kwh: float | None = None,
+    charge_mode: str = "ac",
 ) -> TripPrediction:
     """Energy, consumption, SOC along the trip and at arrival, feasibility, with an interval.
 
@@ -139,15 +142,25 @@ def predict_trip(
         Speed [km/h] for a GPX track without timestamps.
     elevation_window_m : float
         Length of road [m] over which an elevation profile is smoothed into a grade.
+    dem : str or pathlib.Path, optional
+        A DEM raster (GeoTIFF) whose heights fill a GPX/GeoJSON route's missing elevation.
+    price_per_kwh : float, optional
+        Price of the energy at the plug [currency/kWh]: ``cost`` = ``energy_plug_kwh`` x price.
+    charge_mode : str
+        ``"ac"`` (home, the default) or ``"dc"``: the charger efficiency that turns the battery energy
+        into the energy at the plug that puts it back (:func:`evenergy.predict.charging.plug_energy`).
 
     Returns
     -------
     TripPrediction
         ``summary``: ``distance_km`` [km], ``duration_s`` [s], ``energy_kwh`` [kWh] at the battery
-        terminals with ``interval_kwh`` [kWh], ``consumption_wh_per_km`` [Wh/km], ``soc_end``,
+        terminals with ``interval_kwh`` [kWh], ``energy_plug_kwh`` [kWh] (battery energy / charger
+        efficiency; 0 for a trip that gains energy), ``cost`` (None without a price),
+        ``consumption_wh_per_km`` [Wh/km], ``soc_end``,
         ``soc_min`` [-], ``feasible``, ``empty_at_km`` [km] (None when feasible), ``regen_kwh``,
         ``aux_kwh`` [kWh]; ``timeseries``: ``time_s`` [s], ``distance_m`` [m], ``speed_mps`` [m/s],
-        ``p_batt_w`` [W], ``energy_wh`` [Wh], ``soc`` [-] per step.
+        ``p_batt_w`` [W], ``energy_wh`` [Wh], ``soc`` [-] per step, and ``lat_deg``, ``lon_deg`` for a
+        route with coordinates (GPX, GeoJSON, router).
 
     Examples
     --------
@@ -163,7 +176,10 @@ def predict_trip(
 
     spec = load_vehicle(vehicle)
     _check_soc(soc0, reserve)
-    tp = load_trip(trip, speed_kmh=speed_kmh, elevation_window_m=elevation_window_m)
+    from evenergy.predict.charging import _check_price, plug_energy
+
+    price = _check_price(price_per_kwh)
+    tp = load_trip(trip, speed_kmh=speed_kmh, elevation_window_m=elevation_window_m, dem=dem)
     tp = apply_style(tp, style)
     tp = apply_congestion(tp, congestion)
     crr = resolve_crr(spec, surface)
@@ -208,6 +224,7 @@ def predict_trip(
     n_inf = int(sum(x["n_infeasible"] for x in summaries))
     if n_inf:
         notes.append(f"{n_inf} step(s) beyond what the powertrain can deliver (motor, adhesion or battery limit)")
+    e_plug = plug_energy(spec, max(energy, 0.0), charge_mode)
     summary = {
         "vehicle": spec.name,
         "trip": tr.name,
@@ -218,6 +235,11 @@ def predict_trip(
         "energy_kwh": energy,
         "consumption_wh_per_km": energy * 1000.0 / dist_km if dist_km > 0 else float("nan"),
         "interval_kwh": [lo, hi],
+        "energy_plug_kwh": e_plug,
+        "charge_mode": charge_mode,
+        "charge_efficiency": spec.charging_dc_efficiency if charge_mode == "dc" else spec.charging_ac_efficiency,
+        "price_per_kwh": price,
+        "cost": None if price is None else e_plug * price,
         "interval_confidence": confidence,
         "interval_source": interval.source,
         "soc_start": soc0,
@@ -273,6 +295,9 @@ def predict_trip(
             "soc": soc_arr,
         }
     )
+    if tp.lat_deg is not None and tp.lon_deg is not None and len(tp.lat_deg) == len(out):
+        out["lat_deg"] = tp.lat_deg
+        out["lon_deg"] = tp.lon_deg
     return TripPrediction(summary, out)
 
 
