@@ -11,13 +11,18 @@ import numpy as np
 import pytest
 
 rasterio = pytest.importorskip("rasterio")
-from rasterio.transform import from_origin  # noqa: E402
+from affine import Affine  # noqa: E402
 
 from evenergy.cycles.dem import DemError, elevation_from_dem  # noqa: E402
 from evenergy.cycles.gpx import read_gpx  # noqa: E402
 
 # a 40 x 50 cell raster of 0.001 deg cells, top-left corner at (11.50 E, 48.04 N)
 W0, N0, CELL, NX, NY = 11.50, 48.04, 0.001, 50, 40
+
+
+def from_origin(west, north, xsize, ysize):
+    """The north-up affine transform of a raster whose top-left corner is (west, north)."""
+    return Affine(xsize, 0.0, west, 0.0, -ysize, north)
 
 
 def _tif(path, z, transform, crs, nodata=None):
@@ -166,3 +171,33 @@ def test_unreadable_and_missing_rasters(tmp_path):
         with pytest.raises(DemError) as ei:
             elevation_from_dem(p, [48.0], [11.5])
         assert expect in str(ei.value) and "\n" not in str(ei.value)
+
+
+def test_cli_predict_with_dem(cells, tmp_path, monkeypatch, capsys):
+    import json
+    import sys
+
+    from evenergy.cli import main
+
+    path, z = cells
+    ij = [(35, 2), (30, 8), (25, 14), (20, 20), (15, 26), (10, 32), (5, 38)]
+    g = _gpx(tmp_path / "r.gpx", [(*_centre(i, j), None) for i, j in ij])
+    monkeypatch.setattr(sys, "argv", ["evenergy", "predict", str(g), "--speed-kmh", "40", "--dem", str(path), "--json"])
+    try:
+        main()
+        code = 0
+    except SystemExit as exc:
+        code = exc.code or 0
+    o = capsys.readouterr()
+    assert code == 0, o.err
+    s = json.loads(o.out)
+    assert any("from the DEM" in n for n in s["notes"]) and not any("driven flat" in n for n in s["notes"])
+    # missing raster: one error line naming it
+    monkeypatch.setattr(sys, "argv", ["evenergy", "predict", str(g), "--speed-kmh", "40", "--dem", "nope.tif"])
+    try:
+        main()
+        code = 0
+    except SystemExit as exc:
+        code = exc.code or 0
+    o = capsys.readouterr()
+    assert code != 0 and o.err.strip() == "error: nope.tif: DEM raster not found"

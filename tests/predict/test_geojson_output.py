@@ -89,3 +89,38 @@ def test_cli_geojson_and_atomic_failure(tmp_path, monkeypatch, capsys):
     bad = tmp_path / "x.geojson"
     code, o, e = run("predict", "udds", "--geojson", str(bad))
     assert code != 0 and e.startswith("error: GeoJSON: trip") and not bad.exists()
+
+
+def test_cli_plan_on_a_geojson_route(tmp_path, monkeypatch, capsys):
+    from evenergy.cli import main
+
+    ch = tmp_path / "ch.csv"
+    ch.write_text(f"name,lat,lon,power_kw\nA,{LAT[15]:.6f},{LON[15]:.6f},22\n")
+    monkeypatch.setattr(
+        sys,
+        "argv",
+        [
+            "evenergy",
+            "plan",
+            str(_route(tmp_path)),
+            "--vehicle",
+            "renault-zoe-q210",
+            "--soc",
+            "80",
+            "--chargers",
+            str(ch),
+            "--speed-kmh",
+            "50",
+            "--json",
+        ],
+    )
+    try:
+        main()
+        code = 0
+    except SystemExit as exc:
+        code = exc.code or 0
+    o = capsys.readouterr()
+    assert code == 0, o.err
+    d = json.loads(o.out)
+    assert d["stops"] == [] and d["route"] == "climb"
+    assert d["totals"]["distance_km"] == pytest.approx(3.0, rel=0.35)

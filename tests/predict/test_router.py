@@ -225,3 +225,43 @@ def test_cli_router_errors(monkeypatch, capsys):
     assert code != 0 and err.strip().count("\n") == 0 and err.startswith("error: router ")
     code, out, err = _run(monkeypatch, capsys, "predict", "--router", url, "--from", "48.05,11.5")
     assert code != 0 and "--router: expected --router URL with --from LAT,LON and --to LAT,LON" in err
+
+
+def test_cli_plan_with_router(osrm, monkeypatch, capsys, tmp_path):
+    ch = tmp_path / "ch.csv"
+    # a 22 kW post by the route, 3 km in
+    ch.write_text(f"name,lat,lon,power_kw,price_per_kwh\nP,{LAT[24]:.6f},{LON[24]:.6f},22,0.4\n")
+    out = tmp_path / "plan.geojson"
+    code, o, e = _run(
+        monkeypatch,
+        capsys,
+        "plan",
+        "--router",
+        osrm,
+        "--from",
+        "48.05,11.50",
+        "--to",
+        "48.05,11.60",
+        "--vehicle",
+        "renault-zoe-q210",
+        "--soc",
+        "12",
+        "--min-arrival-soc",
+        "10",
+        "--chargers",
+        str(ch),
+        "--price-per-kwh",
+        "0.3",
+        "--json",
+        "--out",
+        str(out),
+    )
+    assert code == 0, e
+    d = json.loads(o)
+    # 12 % of 22 kWh less a 10 % reserve is 0.44 kWh: not enough for 8 km, one stop at P
+    assert [s["name"] for s in d["stops"]] == ["P"]
+    t = d["totals"]
+    assert t["home_price_per_kwh"] == 0.3 and t["trip_cost"] == pytest.approx(t["cost"] + t["home_cost"])
+    fc = json.loads(out.read_text())
+    assert fc["features"][0]["geometry"]["coordinates"][0] == pytest.approx([11.50, 48.05])
+    assert "driven flat" in e
