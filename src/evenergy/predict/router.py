@@ -89,8 +89,12 @@ def request_route(
         raise RouterError(f"router {url}: expected an http:// or https:// URL")
     (la0, lo0), (la1, lo1) = origin, destination
     q = f"{base}/route/v1/driving/{lo0:.6f},{la0:.6f};{lo1:.6f},{la1:.6f}?overview=full&geometries=geojson"
+    host = (urllib.parse.urlsplit(base).hostname or "").lower()
+    # a router on this machine is asked directly, never through a proxy of the environment
+    local = host in ("localhost", "::1") or host.startswith("127.")
+    opener = urllib.request.build_opener(urllib.request.ProxyHandler({})) if local else urllib.request.build_opener()
     try:
-        with urllib.request.urlopen(q, timeout=timeout_s) as resp:  # noqa: S310 (the user's own router)
+        with opener.open(q, timeout=timeout_s) as resp:
             body = resp.read(MAX_ANSWER_BYTES + 1)
     except urllib.error.HTTPError as exc:
         # OSRM answers 400 with a JSON body for "NoRoute" / "InvalidQuery"
