@@ -7,8 +7,18 @@ traffic conditions, payload). Every prediction runs the same physics as ``evener
 Trips
 -----
 A trip is a standard cycle name (``wltc3b``), a speed-time table (CSV or Parquet, read by
-:func:`evenergy.cycles.load_cycle_file`, optional ``elevation_m`` or grade), a GPX track
-(:mod:`evenergy.cycles.gpx`), or a trace object.
+:func:`evenergy.cycles.load_cycle_file`, optional ``elevation_m`` or grade), a GPX track or route
+(:mod:`evenergy.cycles.gpx`), a GeoJSON line (:mod:`evenergy.cycles.geojson`), a router's route
+(:func:`evenergy.predict.router.router_trip` through :func:`evenergy.predict.route.trip_from_route`), or a
+trace object. A DEM raster (``dem``) fills a route's missing elevation (:mod:`evenergy.cycles.dem`).
+
+Energy at the plug and cost
+---------------------------
+``energy_kwh`` is the energy at the battery terminals. ``energy_plug_kwh`` is what the grid delivers to
+put it back: ``energy_kwh / efficiency`` with the vehicle's ``charging_ac_efficiency`` (home, the default)
+or ``charging_dc_efficiency`` (``charge_mode="dc"``), :func:`evenergy.predict.charging.plug_energy`;
+``cost`` is ``energy_plug_kwh x price_per_kwh``. A trip that gains energy costs nothing (0 kWh at the plug).
+:func:`evenergy.predict.geojson.trip_geojson` writes a trip with coordinates as GeoJSON.
 
 Factors (each a knob of :func:`predict_trip`)
 ---------------------------------------------
