@@ -34,6 +34,7 @@ LAYERS = {
     "predict": 7,
     "report": 8,
     "serve": 9,
+    "web": 9,
     "distributed": 10,
     "cli": 11,
     "__main__": 12,

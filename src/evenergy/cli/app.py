@@ -115,10 +115,11 @@ def main() -> None:
         sys.exit(70)
 
 
-from evenergy.cli import charge, plan, vehicle_new  # noqa: E402  (commands in their own modules, registered here)
+from evenergy.cli import charge, plan, serve, vehicle_new  # noqa: E402  (commands in their own modules, registered here)
 
 charge.register(app)
 plan.register(app)
+serve.register(app)
 vehicle_new.register(app)
 
 __all__ = [
