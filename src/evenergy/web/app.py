@@ -393,6 +393,7 @@ def create_app(settings: WebSettings | None = None) -> FastAPI:
             trip, k = f"{base_trip}#{k}", k + 1
         with s.lock, _stored(s, "log", suffix, data) as path, _named(path, label):
             df, summary = compute.import_log(path, trip)
+            summary = compute.scrub(summary, s.folder)
             summary["file"] = label
             s.logs.append((trip, df, summary))
             s.calibration = None
@@ -442,10 +443,10 @@ def create_app(settings: WebSettings | None = None) -> FastAPI:
             except BaseException:
                 out.unlink(missing_ok=True)
                 raise
-            report = compute.calibration_report(res)
+            report = compute.scrub(compute.calibration_report(res), s.folder)
             s.vehicle, s.vehicle_label, s.calibration = str(out), f"{name} calibrated on your logs", report
             s.prediction = s.plan = None
-            s.calibration_record = compute.jsonable(res.to_dict())
+            s.calibration_record = compute.scrub(compute.jsonable(res.to_dict()), s.folder)
         return {"calibration": report, "state": state_of(s)}
 
     # ---- route and chargers
@@ -465,7 +466,7 @@ def create_app(settings: WebSettings | None = None) -> FastAPI:
             compute.check_gpx_text(text, label)
             gpx = text
         with s.lock, _stored(s, "route", ".gpx", gpx) as path, _named(path, label):
-            info = compute.route_summary(path, label, speed)
+            info = compute.scrub(compute.route_summary(path, label, speed), s.folder)
             if s.route is not None and s.route != path:
                 s.route.unlink(missing_ok=True)
             s.route, s.route_name, s.route_speed = path, label, speed
@@ -520,6 +521,7 @@ def create_app(settings: WebSettings | None = None) -> FastAPI:
                 speed_kmh=s.route_speed,
                 price_per_kwh=price,
             )
+            result, geo = compute.scrub(result, s.folder), compute.scrub(geo, s.folder)
             s.prediction = {"result": result, "timeseries": full, "geojson": geo}
         return {"prediction": result, "state": state_of(s)}
 
@@ -553,6 +555,7 @@ def create_app(settings: WebSettings | None = None) -> FastAPI:
                 speed_kmh=s.route_speed,
                 price_per_kwh=price,
             )
+            result, geo = compute.scrub(result, s.folder), compute.scrub(geo, s.folder)
             s.plan = {"result": result, "geojson": geo}
         return {"plan": result, "geojson": geo, "state": state_of(s)}
 
@@ -579,7 +582,7 @@ def create_app(settings: WebSettings | None = None) -> FastAPI:
             rec = s.calibration_record or s.calibration
             return json.dumps(compute.jsonable(rec), indent=1), "application/json"
         if name == "vehicle.toml" and s.calibration is not None and s.vehicle:
-            return Path(s.vehicle).read_text(encoding="utf-8"), "application/toml"
+            return compute.scrub(Path(s.vehicle).read_text(encoding="utf-8"), s.folder), "application/toml"
         known = ("prediction.json", "prediction.geojson", "prediction.csv", "plan.json", "plan.geojson",
                  "plan.csv", "calibration.json", "vehicle.toml")  # fmt: skip
         if name in known:

@@ -60,6 +60,21 @@ def jsonable(obj: Any) -> Any:
     return str(obj)
 
 
+def scrub(obj: Any, folder: Path) -> Any:
+    """``obj`` (JSON-ready) with the server's folder taken out of every string: results speak of the files
+    by the names the server gave them (``vehicle-calibrated-2.toml``), never of where they are."""
+    prefixes = [str(folder) + "/", str(folder) + "\\", str(folder)]
+    if isinstance(obj, dict):
+        return {k: scrub(v, folder) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [scrub(v, folder) for v in obj]
+    if isinstance(obj, str):
+        for p in prefixes:
+            obj = obj.replace(p, "")
+        return obj
+    return obj
+
+
 # ---------------------------------------------------------------------------------------------------
 # logs and calibration
 
@@ -469,6 +484,7 @@ __all__ = [
     "CHART_POINTS",
     "WebInputError",
     "jsonable",
+    "scrub",
     "import_log",
     "calibration_report",
     "geojson_to_gpx",

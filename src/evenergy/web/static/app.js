@@ -170,7 +170,7 @@
   }
   function drawChart(pred, reserve) {
     const svg = $("soc-chart");
-    const W = 800, H = 280, m = { l: 50, r: 15, t: 15, b: 40 };
+    const W = 800, H = 300, m = { l: 50, r: 15, t: 32, b: 40 };
     svg.setAttribute("viewBox", `0 0 ${W} ${H}`);
     svg.replaceChildren();
     const c = pred.chart;
@@ -204,7 +204,7 @@
     }
     svg.appendChild(el("polyline", { points: xs.map((x, i) => `${X(x).toFixed(1)},${Y(c.soc[i]).toFixed(1)}`).join(" "), class: "soc" }));
     const s = pred.summary;
-    svg.appendChild(el("text", { x: m.l + 8, y: m.t + 14, class: "chart-title" },
+    svg.appendChild(el("text", { x: m.l, y: 18, class: "chart-title" },
       `SOC ${pct(s.soc_start, 0)} -> ${pct(s.soc_end, 1)} %; band: the ${fmt(100 * s.interval_confidence, 0)} % interval`));
   }
 
