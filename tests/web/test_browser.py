@@ -124,6 +124,8 @@ def test_upload_calibrate_route_plan_in_chromium(server, browser):
     by_id("chargers-file").send_keys(str(DATA / "chargers.csv"))
     by_id("chargers-upload").click()
     _wait(drv, lambda: "3 charger(s)" in by_id("chargers-info").text, 60, "the chargers")
+    soc.clear()
+    soc.send_keys("20")  # 20 % of 18.8 kWh does not reach the end of the 30 km with a 10 % reserve
     by_id("plan").click()
     _wait(drv, lambda: by_id("plan-table").is_displayed(), 600, "the plan")
 
@@ -139,8 +141,10 @@ def test_upload_calibrate_route_plan_in_chromium(server, browser):
     assert "SOC 30 ->" in drv.find_element(By.CSS_SELECTOR, "#soc-chart .chart-title").text
     # the plan table: one row per stop and the arrival row
     rows = by_id("plan-table").find_elements(By.CSS_SELECTOR, "tbody tr")
-    assert len(rows) >= 1 and rows[-1].find_elements(By.TAG_NAME, "td")[0].text == "arrival"
-    assert by_id("plan-summary").text
+    assert len(rows) >= 2 and rows[-1].find_elements(By.TAG_NAME, "td")[0].text == "arrival"
+    assert rows[0].find_elements(By.TAG_NAME, "td")[0].text.startswith("1. Km ")
+    assert "charging stop(s)" in by_id("plan-summary").text
+    assert any(p.get_attribute("fill") == "#ffcc00" for p in paths)  # the stop's marker on the map
     # downloads are live
     links = [
         a for a in drv.find_elements(By.CSS_SELECTOR, "#downloads a") if "disabled" not in a.get_attribute("class")
