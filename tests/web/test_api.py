@@ -386,3 +386,17 @@ def test_serve_command_is_registered_and_checks_its_options():
     assert r.exit_code != 0 and "--port" in str(r.exception or r.output)
     r = runner.invoke(app, ["serve", "--max-upload-mb", "nan"])
     assert r.exit_code != 0 and "--max-upload-mb" in str(r.exception)
+
+
+def test_an_idle_session_expires_without_further_requests(root):
+    import time
+
+    app = create_app(WebSettings(tmp_dir=root, tile_url=None, session_ttl_s=1.0))
+    with TestClient(app, base_url=BASE) as c:
+        r = c.post("/api/route", files={"file": ("r.gpx", ROUTE.read_bytes())}, data={"speed_kmh": "60"})
+        assert r.status_code == 200 and _files(root)
+        for _ in range(100):  # the app's own sweeper runs about every second; no request is made here
+            if not any(root.iterdir()):
+                break
+            time.sleep(0.2)
+        assert not any(root.iterdir())

@@ -266,9 +266,18 @@ def create_app(settings: WebSettings | None = None) -> FastAPI:
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        import asyncio
+
+        async def sweeper() -> None:  # expiry also without requests (every request sweeps too)
+            while True:
+                await asyncio.sleep(max(1.0, min(60.0, cfg.session_ttl_s / 2)))
+                store.sweep()
+
+        task = asyncio.create_task(sweeper())
         try:
             yield
         finally:
+            task.cancel()
             store.close()
 
     app = FastAPI(title="evenergy", docs_url=None, redoc_url=None, openapi_url=None, lifespan=lifespan)
@@ -322,12 +331,15 @@ def create_app(settings: WebSettings | None = None) -> FastAPI:
             response.headers["Cache-Control"] = "no-store"
         return response
 
-    def session(request: Request, response: Response) -> Session:
-        s = store.get(request.cookies.get(COOKIE))
+    def session(request: Request, response: Response) -> Iterator[Session]:
+        s = store.checkout(request.cookies.get(COOKIE))
         if s is None:
-            s = store.create()
+            s = store.create(busy=True)
             response.set_cookie(COOKIE, s.sid, httponly=True, samesite="strict", path="/")
-        return s
+        try:
+            yield s
+        finally:
+            store.release(s)
 
     heavy = threading.Semaphore(2)  # at most two computations at once (calibration, prediction, plan)
 

@@ -55,6 +55,7 @@ class Session:
     prediction: dict[str, Any] | None = None
     plan: dict[str, Any] | None = None
     counter: int = 0
+    busy: int = 0  # requests running on this session: it does not expire under them
 
     def new_path(self, stem: str, suffix: str) -> Path:
         """A fresh path in the session folder, named by the server (``stem-N.suffix``)."""
@@ -89,13 +90,29 @@ class SessionStore:
                 s.last_seen = time.monotonic()
             return s
 
-    def create(self) -> Session:
+    def checkout(self, sid: str | None) -> Session | None:
+        """The session of ``sid`` marked busy (it cannot expire until :meth:`release`), or None."""
+        with self._lock:
+            s = self._sessions.get(sid or "")
+            if s is not None:
+                s.last_seen = time.monotonic()
+                s.busy += 1
+            return s
+
+    def release(self, s: Session) -> None:
+        with self._lock:
+            s.busy = max(0, s.busy - 1)
+            s.last_seen = time.monotonic()
+
+    def create(self, busy: bool = False) -> Session:
         sid = secrets.token_urlsafe(32)
         # the folder name is random too, and not the cookie
-        s = Session(sid, self.root / secrets.token_hex(12), time.monotonic())
+        s = Session(sid, self.root / secrets.token_hex(12), time.monotonic(), busy=int(busy))
         with self._lock:
-            while len(self._sessions) >= self.max_sessions:
-                oldest = min(self._sessions.values(), key=lambda x: x.last_seen)
+            idle = [x for x in self._sessions.values() if not x.busy]
+            while len(self._sessions) >= self.max_sessions and idle:
+                oldest = min(idle, key=lambda x: x.last_seen)
+                idle.remove(oldest)
                 self._drop(oldest.sid)
             self._sessions[sid] = s
         return s
@@ -108,7 +125,7 @@ class SessionStore:
         """End the sessions idle for longer than ``ttl_s``; their number."""
         now = time.monotonic()
         with self._lock:
-            old = [sid for sid, s in self._sessions.items() if now - s.last_seen > self.ttl_s]
+            old = [sid for sid, s in self._sessions.items() if not s.busy and now - s.last_seen > self.ttl_s]
             for sid in old:
                 self._drop(sid)
         return len(old)
