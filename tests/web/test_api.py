@@ -256,13 +256,15 @@ BINARY = bytes(range(256)) * 64
         ("/api/route", "empty.gpx", b"   \n", ["empty.gpx", "empty"]),
         ("/api/log", "notalog.csv", b"a,b,c\n1,2,3\n", ["notalog.csv", "format"]),
         ("/api/chargers", "c.csv", b"name,lat\nx,1\n", ["c.csv", "power_kw"]),
+        ("/api/route", "deep.geojson", b"[" * 200_000 + b"]" * 200_000, ["deep.geojson", "nested"]),
+        ("/api/chargers", "deep.json", b"[" * 200_000 + b"]" * 200_000, ["deep.json", "nested"]),
         (
             "/api/route",
             "one.gpx",
             b'<gpx version="1.1"><trk><trkseg><trkpt lat="1" lon="2"/></trkseg></trk></gpx>',
             ["one.gpx", "at least 2 points"],
         ),
-    ],  # fmt: skip
+    ],
 )
 def test_hostile_uploads_get_one_error_and_leave_nothing(client, root, endpoint, name, payload, words):
     msg = _one_json_error(client.post(endpoint, files={"file": (name, payload)}), 400)
@@ -400,3 +402,47 @@ def test_an_idle_session_expires_without_further_requests(root):
                 break
             time.sleep(0.2)
         assert not any(root.iterdir())
+
+
+def test_calibration_report_states_what_the_calibration_returned():
+    from evenergy.web.compute import calibration_report
+
+    class Result:
+        def __init__(self, d):
+            self.d = d
+
+        def to_dict(self):
+            return self.d
+
+    par = {
+        "drag_coefficient": {"base": 0.29, "value": 0.31, "std": 0.01, "lower_bound": 0.18, "upper_bound": 0.6,
+                             "at_bound": False, "identified": True},
+        "payload_kg": {"base": 0.0, "value": 0.0, "std": 30.0, "lower_bound": 0.0, "upper_bound": 400.0,
+                       "at_bound": True, "identified": True},
+        "aux_base_load_w": {"base": 250.0, "value": 250.0, "std": float("nan"), "lower_bound": 0.0,
+                            "upper_bound": 1500.0, "at_bound": False, "identified": False},
+    }  # fmt: skip
+    fit = {"r2": 0.97, "rmse_w": 1400.0, "r2_traction": 0.95, "n_samples": 1009, "n_parameters": 3, "message": "ok"}
+    one = calibration_report(Result({"vehicle": "v", "base_vehicle": "b", "parameters": par, "fit": fit,
+                                     "train_trips": ["A01"], "validate_trips": [], "validation": None,
+                                     "baseline": None}))  # fmt: skip
+    assert one["verdict"].startswith("fitted on 1 trip(s), not validated")
+    assert one["warnings"] == [
+        "payload_kg: at its bound (0)",
+        "aux_base_load_w: not identified by the logs (kept at 250)",
+    ]
+    assert one["parameters"][2]["std"] is None  # NaN is not JSON
+    val = {"n_trips": 3, "r2": 0.95, "trip_energy_median_abs_pct": 4.0, "trip_energy_max_abs_pct": 9.0}
+    base = {"validation": {"trip_energy_median_abs_pct": 3.0}}
+    two = calibration_report(Result({"parameters": {}, "fit": fit, "train_trips": ["A01"], "validate_trips": ["A02"],
+                                     "validation": {"overall": val}, "baseline": base,
+                                     "warnings": ["only 3 validation trips"]}))  # fmt: skip
+    assert two["verdict"] == "validated on 3 held-out trip(s): R2 0.950, trip energy error median 4.0 %, max 9.0 %"
+    assert two["warnings"] == [
+        "only 3 validation trips",
+        "the plain baseline beats the physics model on held-out trip energy",
+    ]
+    three = calibration_report(
+        Result({"parameters": {}, "fit": fit, "quality": {"verdict": "poor", "warnings": ["w"]}})
+    )
+    assert three["verdict"] == "poor" and three["warnings"] == ["w"]

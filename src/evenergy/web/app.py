@@ -198,6 +198,8 @@ def _named(path: Path, label: str) -> Iterator[None]:
     except EvEnergyError as exc:
         text = str(exc).replace(str(path), label).replace(path.name, label)
         raise WebInputError(text) from None
+    except RecursionError:
+        raise WebInputError(f"{label}: refused, nested too deeply to read") from None
 
 
 def _read_upload(file: UploadFile, limit: int, limit_text: str) -> bytes:
@@ -473,7 +475,10 @@ def create_app(settings: WebSettings | None = None) -> FastAPI:
         text = _text(data, label)
         head = text.lstrip("\ufeff \t\r\n")[:1]
         if head in ("{", "["):
-            gpx = compute.geojson_to_gpx(text, label)
+            try:
+                gpx = compute.geojson_to_gpx(text, label)
+            except RecursionError:
+                raise WebInputError(f"{label}: refused, nested too deeply to read") from None
         else:
             compute.check_gpx_text(text, label)
             gpx = text
