@@ -445,4 +445,5 @@ def test_calibration_report_states_what_the_calibration_returned():
     three = calibration_report(
         Result({"parameters": {}, "fit": fit, "quality": {"verdict": "poor", "warnings": ["w"]}})
     )
-    assert three["verdict"] == "poor" and three["warnings"] == ["w"]
+    assert three["quality_verdict"] == "poor" and three["warnings"] == ["w"]
+    assert three["verdict"].startswith("fitted on 0 trip(s), not validated")

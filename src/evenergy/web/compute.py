@@ -97,7 +97,8 @@ def calibration_report(res: Any) -> dict[str, Any]:
     """The calibration as the page shows it: fit statistics, validation, baseline, parameters, notes.
 
     ``verdict`` states what the calibration established: validated on held-out trips (with the trip
-    energy error), or fitted only; ``warnings`` gather the calibration's own notes (where its record has
+    energy error), or fitted only; ``quality_verdict`` is the calibration's own verdict where its record
+    gives one (``quality``); ``warnings`` gather the calibration's own notes (where its record has
     ``warnings`` or ``quality``) and the parameters it reports at a bound or not identified.
     """
     d = res.to_dict()
@@ -131,11 +132,12 @@ def calibration_report(res: Any) -> dict[str, Any]:
                 warnings.insert(0, str(w))
     val = (d.get("validation") or {}).get("overall") if d.get("validation") else None
     base_val = (d.get("baseline") or {}).get("validation") if d.get("baseline") else None
+    quality_verdict = None
     if isinstance(quality, dict) and quality.get("verdict"):
-        verdict = str(quality["verdict"])
+        quality_verdict = str(quality["verdict"])
     elif isinstance(quality, str):
-        verdict = quality
-    elif val:
+        quality_verdict = quality
+    if val:
         verdict = (
             f"validated on {val.get('n_trips')} held-out trip(s): R2 {val.get('r2', float('nan')):.3f}, trip energy "
             f"error median {val.get('trip_energy_median_abs_pct', float('nan')):.1f} %, max "
@@ -162,6 +164,7 @@ def calibration_report(res: Any) -> dict[str, Any]:
             "hvac": d.get("hvac"),
             "quality": quality,
             "verdict": verdict,
+            "quality_verdict": quality_verdict,
             "warnings": warnings,
         }
     )

@@ -226,7 +226,7 @@
 
   function showCalibration(c) {
     $("calibration").hidden = false;
-    $("calib-verdict").textContent = c.verdict;
+    $("calib-verdict").textContent = c.quality_verdict ? `${c.quality_verdict} (${c.verdict})` : c.verdict;
     const f = c.fit, v = c.validation;
     const lines = [["training fit", `R2 ${fmt(f.r2, 3)}, RMSE ${fmt(f.rmse_w, 0)} W, R2 traction ${fmt(f.r2_traction, 3)}, ${f.n_samples} samples of 1 s`],
       ["training trips", (c.train_trips || []).join(", ")],
