@@ -74,6 +74,7 @@ BOUNDS: dict[str, Bound] = {
     "payload_kg": Bound(0.0, INF, "kg", "a payload"),
     "soc0": Bound(0.0, 1.0, "", "an initial displayed SOC", percent=True),
     "temp_c": Bound(-60.0, 70.0, "C", "an ambient temperature"),
+    "battery_temp_c": Bound(-60.0, 80.0, "C", "a battery temperature"),
     "slope_deg": Bound(-45.0, 45.0, "deg", "a slope", lo_inclusive=False, hi_inclusive=False),
     "wind_mps": Bound(-100.0, 100.0, "m/s", "a head-wind component"),
     "crr": Bound(0.0, 0.2, "", "a rolling-resistance coefficient"),
@@ -151,4 +152,47 @@ __all__ = [
     "check",
     "check_column",
     "limits",
+    "SIZE_LIMITS",
+    "size_limit",
+    "check_size",
 ]
+
+
+# ------------------------------------------------------------------------------------------------
+# sizes: estimated before anything is allocated
+
+#: name -> (default limit, environment variable that overrides it, what is counted)
+SIZE_LIMITS: dict[str, tuple[int, str, str]] = {
+    "range_values": (100_000, "EVENERGY_MAX_RANGE_VALUES", "values in one range"),
+    "scenarios": (50_000_000, "EVENERGY_MAX_SCENARIOS", "scenarios"),
+    "dataset_rows": (2_000_000_000, "EVENERGY_MAX_DATASET_ROWS", "dataset rows"),
+    "trace_samples": (5_000_000, "EVENERGY_MAX_TRACE_SAMPLES", "samples in one trace"),
+    "resampled_rows": (20_000_000, "EVENERGY_MAX_RESAMPLED_ROWS", "resampled rows"),
+}
+
+
+def size_limit(name: str) -> int:
+    """The limit of ``SIZE_LIMITS[name]``, or the whole number its environment variable gives."""
+    import os
+
+    default, env, _ = SIZE_LIMITS[name]
+    raw = os.environ.get(env)
+    if raw is None:
+        return default
+    try:
+        value = int(float(raw))
+    except ValueError:
+        raise EvEnergyError(f"{env}: expected a whole number, found {raw!r}") from None
+    if value <= 0:
+        raise EvEnergyError(f"{env}: expected a positive whole number, found {raw!r}")
+    return value
+
+
+def check_size(name: str, estimate: float, where: str, error: type[EvEnergyError] = EvEnergyError) -> None:
+    """Raise ``error`` when ``estimate`` (computed before allocating) exceeds the limit ``name``:
+    ``"{where}: would make {estimate} {what}, more than the limit {limit} (set {ENV} to raise it)"``."""
+    limit = size_limit(name)
+    _, env, what = SIZE_LIMITS[name]
+    if not (estimate <= limit):  # NaN included
+        shown = f"{estimate:,.0f}" if math.isfinite(estimate) and estimate < 1e15 else f"{estimate:.3g}"
+        raise error(f"{where}: would make {shown} {what}, more than the limit {limit:,} (set {env} to raise it)")

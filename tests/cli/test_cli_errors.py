@@ -60,7 +60,7 @@ def test_an_interruption_says_so_and_exits_130(monkeypatch, capsys):
 
     monkeypatch.setattr(cli_app, "app", _app_with("vehicles", interrupted))
     code, _, err = run_main(monkeypatch, capsys, "vehicles")
-    assert code == 130 and one_error_line(err) == "error: interrupted"
+    assert code == 130 and one_error_line(err) == "error: interrupted, nothing written"
 
 
 def test_an_unexpected_exception_is_one_line_not_a_traceback(monkeypatch, capsys):

@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
+import signal
 import stat
 import tempfile
+import threading
 from pathlib import Path
 
 from evenergy.errors import EvEnergyError
@@ -25,6 +28,194 @@ def _umask() -> int:
     return mask
 
 
+#: Largest text input (vehicle TOML, grid TOML, column maps, JSON sidecars) read whole, in bytes;
+#: ``EVENERGY_MAX_TEXT_BYTES`` overrides it.
+MAX_TEXT_BYTES = 16 * 1024 * 1024
+
+#: Temporary files and folders of writes in progress: a termination signal removes them.
+_PENDING: set[str] = set()
+
+
+def _limit(env: str, default: int) -> int:
+    raw = os.environ.get(env)
+    if raw is None:
+        return default
+    try:
+        value = int(float(raw))
+    except ValueError:
+        raise EvEnergyError(f"{env}: expected a whole number of bytes, found {raw!r}") from None
+    if value <= 0:
+        raise EvEnergyError(f"{env}: expected a positive number of bytes, found {raw!r}")
+    return value
+
+
+def read_text_bounded(
+    path: str | Path, *, what: str = "text file", limit: int | None = None, encoding: str = "utf-8"
+) -> str:
+    """The UTF-8 text of ``path``, read whole but never more than ``limit`` bytes (default
+    :data:`MAX_TEXT_BYTES`, or ``EVENERGY_MAX_TEXT_BYTES``): a larger input (or an endless one such as
+    ``/dev/zero``) is an :class:`EvEnergyError` with the size and the limit, not a memory error.
+    Decoding and OS errors are raised as they are, for the caller to word."""
+    path = Path(path)
+    cap = limit if limit is not None else _limit("EVENERGY_MAX_TEXT_BYTES", MAX_TEXT_BYTES)
+    with open(path, "rb") as f:
+        data = f.read(cap + 1)
+    if len(data) > cap:
+        raise EvEnergyError(
+            f"{path}: expected a {what} of at most {cap:,} bytes, found more "
+            "(set EVENERGY_MAX_TEXT_BYTES to raise the limit)"
+        )
+    return data.decode(encoding)
+
+
+def check_unique_columns(columns, where: str | Path) -> None:
+    """Raise :class:`EvEnergyError` naming the first column that appears twice (a table whose reader
+    would silently keep one of them)."""
+    seen: set[str] = set()
+    for c in columns:
+        name = str(c).strip()
+        if name in seen:
+            raise EvEnergyError(f"{where}: column '{name}' appears more than once: expected each column once")
+        seen.add(name)
+
+
+#: Folders created for the outputs of the command in progress (removed again, if empty, when it fails).
+_CREATED_DIRS: list[str] = []
+
+
+def _check_ancestors(p: Path, what: str, shown: str | Path, create: bool) -> None:
+    """The folder ``p`` must be a writable folder, or missing below a writable folder (then it is
+    created when ``create``); a file on the way is an error."""
+    missing: list[Path] = []
+    q = p
+    while not q.exists() and not q.is_symlink():
+        missing.append(q)
+        if q.parent == q:
+            break
+        q = q.parent
+    if not q.is_dir():
+        raise EvEnergyError(f"{what} {shown}: {q} is a file, expected a folder")
+    if not os.access(q, os.W_OK | os.X_OK):
+        raise EvEnergyError(f"{what} {shown}: folder {q} is not writable")
+    if create:
+        for d in reversed(missing):
+            d.mkdir()
+            _CREATED_DIRS.append(str(d))
+
+
+def remove_created_dirs() -> None:
+    """Remove the folders :func:`output_path` / :func:`output_dir` created, deepest first, where empty."""
+    while _CREATED_DIRS:
+        try:
+            os.rmdir(_CREATED_DIRS.pop())
+        except OSError:
+            pass
+
+
+def output_path(path: str | Path, *, suffixes: tuple[str, ...] | None = None, what: str = "--out") -> Path:
+    """Check an output file's path before any work is done, and return where the bytes will go.
+
+    One rule for every command: a missing folder of an output is created (with its parents; the
+    command line removes it again when the command fails); a file in the way, a folder in place of
+    the file or a folder that is not writable is an error; the format written follows the suffix, and
+    a suffix not in ``suffixes`` is an error. A symbolic link is followed: the file it points to is
+    replaced, the link stays.
+    """
+    p = Path(path)
+    if p.is_symlink():
+        p = Path(os.path.realpath(p))
+    if suffixes is not None and p.suffix.lower() not in suffixes:
+        found = p.suffix or "no suffix"
+        raise EvEnergyError(f"{what} {path}: expected a {' or '.join(suffixes)} file, found '{found}'")
+    if p.is_dir():
+        raise EvEnergyError(f"{what} {path}: expected a file, found a folder")
+    _check_ancestors(p.parent if str(p.parent) else Path("."), what, path, create=True)
+    return p
+
+
+def output_dir(path: str | Path, *, what: str = "--out") -> Path:
+    """Check an output folder before any work: a folder, or missing (its missing parents are created);
+    a file in its place or on the way is an error."""
+    p = Path(path)
+    if p.is_symlink():
+        p = Path(os.path.realpath(p))
+    if p.exists() and not p.is_dir():
+        raise EvEnergyError(f"{what} {path}: expected a folder, found a file")
+    _check_ancestors(p.parent if str(p.parent) else Path("."), what, path, create=True)
+    if p.is_dir() and not os.access(p, os.W_OK | os.X_OK):
+        raise EvEnergyError(f"{what} {path}: folder {p} is not writable")
+    return p
+
+
+@contextlib.contextmanager
+def atomic_dir(path: str | Path):
+    """Yield a fresh temporary folder beside the folder ``path``; swap its contents in only if the
+    block succeeds.
+
+    The whole of a multi-file output (a report, a set of maps) is built in the temporary folder, and
+    nothing in ``path`` changes until the block has succeeded: a failure leaves the old output
+    untouched and no stray files. Then a missing ``path`` is the temporary folder renamed; an existing
+    one gets each new top-level entry by rename (a file replaced atomically; a sub-folder swapped
+    whole, the old one removed), and keeps the files of its own that the new output does not write
+    (a folder of the user's is never emptied). A symbolic link ``path`` is followed.
+    """
+    target = Path(os.path.abspath(output_dir(path)))
+    parent = target.parent
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=parent))
+    os.chmod(tmp, 0o777 & ~_umask())
+    _PENDING.add(str(tmp))
+    try:
+        yield tmp
+        if not target.exists():
+            os.replace(tmp, target)
+        else:
+            for entry in sorted(tmp.iterdir()):
+                dest = target / entry.name
+                if entry.is_dir() and dest.is_dir() and not dest.is_symlink():
+                    old = Path(tempfile.mkdtemp(prefix=f".{entry.name}.", suffix=".old", dir=target))
+                    _PENDING.add(str(old))
+                    os.replace(dest, old / entry.name)
+                    os.replace(entry, dest)
+                    shutil.rmtree(old, ignore_errors=True)
+                    _PENDING.discard(str(old))
+                else:
+                    if dest.is_dir() and not dest.is_symlink():
+                        shutil.rmtree(dest)
+                    os.replace(entry, dest)
+    finally:
+        _PENDING.discard(str(tmp))
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _cleanup_pending() -> None:
+    for p in list(_PENDING):
+        try:
+            if os.path.isdir(p) and not os.path.islink(p):
+                shutil.rmtree(p, ignore_errors=True)
+            elif os.path.lexists(p):
+                os.unlink(p)
+        except OSError:
+            pass
+        _PENDING.discard(p)
+
+
+class Terminated(BaseException):
+    """A termination signal (SIGTERM) arrived: raised in the main thread so that every pending write
+    unwinds (its temporary file removed) as for an interruption."""
+
+
+def install_termination_handler() -> None:
+    """Turn SIGTERM into :class:`Terminated` (the command line's entry point calls this once)."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+
+    def handler(signum, frame):
+        raise Terminated(signum)
+
+    signal.signal(signal.SIGTERM, handler)
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | Path, *, make_parent: bool = False, private: bool = False):
     """Yield a temporary path beside ``path``; rename it onto ``path`` only if the block succeeds.
@@ -42,8 +233,12 @@ def atomic_path(path: str | Path, *, make_parent: bool = False, private: bool = 
         parent.mkdir(parents=True, exist_ok=True)
     elif not parent.exists():
         raise EvEnergyError(f"{path}: folder {parent} does not exist")
+    if path.is_symlink():  # write the link's target, keep the link
+        path = Path(os.path.realpath(path))
+        parent = path.parent
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent)
     os.close(fd)
+    _PENDING.add(tmp)
     try:
         yield Path(tmp)
         if not private:
@@ -54,6 +249,7 @@ def atomic_path(path: str | Path, *, make_parent: bool = False, private: bool = 
             os.chmod(tmp, mode)
         os.replace(tmp, path)
     finally:
+        _PENDING.discard(tmp)
         if os.path.exists(tmp):
             os.unlink(tmp)
 
@@ -95,9 +291,17 @@ def read_table(path: str | Path):
     suffix = path.suffix.lower()
     try:
         if suffix == ".parquet":
-            return pd.read_parquet(path)
-        if suffix == ".csv":
-            return pd.read_csv(path)
+            df = pd.read_parquet(path)
+        elif suffix == ".csv":
+            df = pd.read_csv(path)
+            check_unique_columns(pd.read_csv(path, header=None, nrows=1, dtype=str).iloc[0].tolist(), path)
+        else:
+            df = None
+    except EvEnergyError:
+        raise
     except Exception as exc:
-        raise EvEnergyError(f"{path}: cannot read: {exc}") from None
+        raise EvEnergyError(f"{path}: cannot read: {' '.join(str(exc).split())}") from None
+    if df is not None:
+        check_unique_columns(df.columns, path)
+        return df
     raise EvEnergyError(f"{path}: expected a .csv or .parquet file, found '{suffix or 'no suffix'}'")

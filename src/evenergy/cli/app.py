@@ -68,16 +68,56 @@ def _usage_message(exc: Exception) -> str:
     return f"error: {where}: {text} (see '{where} --help')"
 
 
+INTERRUPTED = "interrupted, nothing written"
+
+
 def main() -> None:
+    """Entry point: :func:`_main`; a failure also removes the output folders the command created."""
+    import warnings
+
+    from evenergy._util.io import remove_created_dirs
+
+    # Python warnings are held back: printed as one "warning:" line each after a success, dropped
+    # when the command fails (its one "error:" line says what matters)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("default")
+        try:
+            _main()
+        except SystemExit as exc:
+            if exc.code not in (0, None):
+                remove_created_dirs()
+                raise
+            _print_warnings(caught)
+            raise
+        except BaseException:
+            remove_created_dirs()
+            raise
+    _print_warnings(caught)
+
+
+def _print_warnings(caught) -> None:
+    seen = set()
+    for w in caught:
+        text = f"warning: {' '.join(str(w.message).split())}"
+        if text not in seen:
+            seen.add(text)
+            typer.echo(text, err=True)
+
+
+def _main() -> None:
     """Entry point: run the app, turning every failure into one line on standard error.
 
     Project errors (:class:`evenergy.errors.EvEnergyError`) print their message; usage errors name the
     command; an operating-system error names the file (a directory for a file, a read-only file system, a
-    full disk); an interruption says so and exits 130. Anything else is an internal error: one line that
+    full disk); an interruption (SIGINT) says so and exits 130, a termination (SIGTERM) exits 143, both
+    after the temporary files of the writes in progress are removed. Anything else is an internal error: one line that
     names the exception (``EVENERGY_DEBUG=1`` shows its traceback instead).
     """
     import os
 
+    from evenergy._util.io import Terminated, _cleanup_pending, install_termination_handler
+
+    install_termination_handler()
     try:
         rv = app(standalone_mode=False, prog_name="evenergy")
         if isinstance(rv, int) and rv != 0:  # typer.Exit(code) returns its code in this mode
@@ -86,11 +126,16 @@ def main() -> None:
         typer.echo(f"error: {exc}", err=True)
         sys.exit(exc.exit_code)
     except (typer.Abort, KeyboardInterrupt):
-        typer.echo("error: interrupted", err=True)
+        _cleanup_pending()
+        typer.echo(f"error: {INTERRUPTED}", err=True)
         sys.exit(130)
+    except Terminated:
+        _cleanup_pending()
+        typer.echo(f"error: {INTERRUPTED} (terminated)", err=True)
+        sys.exit(143)
     except SystemExit as exc:
         if exc.code == 130:  # the command-line parser's own answer to an interruption
-            typer.echo("error: interrupted", err=True)
+            typer.echo(f"error: {INTERRUPTED}", err=True)
         raise
     except typer.Exit as exc:
         sys.exit(exc.exit_code)

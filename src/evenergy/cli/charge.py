@@ -19,6 +19,10 @@ def percent(option: str, value: float | None) -> float | None:
         return None
     if not (0.0 <= value <= 100.0):
         raise EvEnergyError(f"{option}: expected a state of charge in percent (0-100), found {value:g}")
+    if option == "--soc":
+        from evenergy.cli.common import _refuse_fraction
+
+        _refuse_fraction(option, value)
     return value / 100.0
 
 

@@ -100,12 +100,60 @@ def _print_distributed(s, as_json: bool) -> None:
     )
 
 
+def _refuse_fraction(name: str, pct: float) -> None:
+    """A starting SOC in percent of 0 < x <= 1 is most likely a fraction (``simulate --soc0`` takes
+    one): refused with a message naming both units, never read as 0.8 %."""
+    from evenergy.errors import SimulationError
+
+    if 0.0 < pct <= 1.0:
+        raise SimulationError(
+            f"{name}: expected a state of charge in percent (0..100), found {pct:g}, which reads like a "
+            f"fraction: give {pct * 100:g} for {pct * 100:g} % (values in (0, 1] are refused as ambiguous)"
+        )
+
+
+def _refuse_percent(name: str, frac: float) -> None:
+    """The converse for an option that takes a fraction 0..1 (``simulate --soc0``)."""
+    from evenergy.errors import SimulationError
+
+    if 1.0 < frac <= 100.0:
+        raise SimulationError(
+            f"{name}: expected a state of charge as a fraction (0..1), found {frac:g}, which reads like a "
+            f"percentage: give {frac / 100:g} for {frac:g} %"
+        )
+
+
 def _soc_frac(name: str, pct: float) -> float:
     from evenergy.errors import SimulationError
 
     if not (0.0 <= pct <= 100.0):
         raise SimulationError(f"{name}: expected a state of charge in 0..100 %, found {pct:g}")
+    if name == "--soc":
+        _refuse_fraction(name, pct)
     return pct / 100.0
+
+
+TABLE_SUFFIXES = (".csv", ".parquet")
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg", ".eps", ".ps", ".tif", ".tiff", ".webp")
+
+
+def _check_outputs(*items) -> None:
+    """Check every output of a command before any work: ``(option, path, suffixes)`` for a file
+    (``suffixes`` None: any), ``(option, path, "dir")`` for a folder; a None path is skipped.
+
+    The rule of every command (README, "Output files"): missing folders are created (and removed again
+    when the command fails); a file in the way is an error; the format follows the suffix and another
+    suffix is an error; a symbolic link is followed (its target is written, the link stays).
+    """
+    from evenergy._util.io import output_dir, output_path
+
+    for option, path, kind in items:
+        if path is None:
+            continue
+        if kind == "dir":
+            output_dir(path, what=option)
+        else:
+            output_path(path, suffixes=kind, what=option)
 
 
 __all__: list[str] = []  # helpers of the command modules only

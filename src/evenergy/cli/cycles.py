@@ -8,6 +8,8 @@ from typing import Optional
 import typer
 
 from evenergy.cli.common import (
+    FIGURE_SUFFIXES,
+    _check_outputs,
     _print_json,
     _table,
 )
@@ -94,6 +96,7 @@ def cycles_show(
     """Print one cycle's metrics, and draw its speed trace with --plot."""
     from evenergy.cycles import cycle_metrics, get_cycle, plot_cycle
 
+    _check_outputs(("--plot", plot, FIGURE_SUFFIXES))
     cyc = get_cycle(name)
     d = {
         "name": cyc.name,

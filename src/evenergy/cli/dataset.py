@@ -8,6 +8,7 @@ from typing import Optional
 import typer
 
 from evenergy.cli.common import (
+    _check_outputs,
     _distributed_target,
     _partition_progress,
     _print_distributed,
@@ -44,8 +45,9 @@ def dataset_cmd(
 
     from evenergy.dataset.build import build_dataset, load_grid
 
-    g = load_grid(grid) if grid is not None else None
     target = _distributed_target(scheduler, workers, resume)
+    _check_outputs(("--out", out, "dir" if target is not None else (".parquet",)))
+    g = load_grid(grid) if grid is not None else None
     if target is not None:
         from evenergy.distributed import DEFAULT_PARTITION_ROWS, build_dataset_distributed
 

@@ -8,6 +8,8 @@ from typing import Optional
 import typer
 
 from evenergy.cli.common import (
+    FIGURE_SUFFIXES,
+    _check_outputs,
     _print_json,
 )
 
@@ -34,10 +36,21 @@ def fit_curve_cmd(
     from evenergy.errors import FitError
     from evenergy.learn.fitting import MODELS, fit_curve, load_xy, plot_fit
 
+    _check_outputs(("--plot", plot, FIGURE_SUFFIXES), ("--save", save, (".json",)))
     if model.lower() not in MODELS:
         raise FitError(f"--model '{model}': expected one of {', '.join(MODELS)}")
     xv, yv = load_xy(file, x, y, dropna=dropna)
-    result = fit_curve(xv, yv, model=model.lower(), max_iterations=max_iterations)
+    try:
+        result = fit_curve(xv, yv, model=model.lower(), max_iterations=max_iterations)
+    except FitError as exc:
+        # the API names its arrays (x, y, data); here they are the file's columns
+        text = str(exc)
+        for api, mine in (("data: ", f"{file}, columns '{x}' and '{y}': "), ("x: ", f"{file}, column '{x}': ")):
+            if text.startswith(api):
+                raise FitError(mine + text[len(api) :]) from None
+        if text.startswith("y: "):
+            raise FitError(f"{file}, column '{y}': " + text[3:]) from None
+        raise
     if plot is not None:
         plot_fit(result, xv, yv, plot, x_label=x, y_label=y)
     if save is not None:
@@ -81,6 +94,7 @@ def fit_map_cmd(
     from evenergy.errors import FitError
     from evenergy.learn import maps as M
 
+    _check_outputs(("--out", out, "dir"), ("--plot-dir", plot_dir, "dir"))
     kinds = list(M.MAP_KINDS) if model.lower() == "all" else [model.lower()]
     if any(k not in M.MAP_KINDS for k in kinds):
         raise FitError(f"--model '{model}': expected one of {', '.join(M.MAP_KINDS)} or all")

@@ -8,6 +8,7 @@ from typing import Optional
 import typer
 
 from evenergy.cli.common import (
+    _check_outputs,
     _distributed_target,
     _print_json,
     _table,
@@ -31,6 +32,7 @@ def import_cmd(
     from evenergy.errors import LogFormatError
     from evenergy.realworld.logs import import_logs
 
+    _check_outputs(("--out", out, (".parquet",)))
     period = None
     if resample:
         txt = resample.strip().lower()
@@ -85,6 +87,7 @@ def calibrate_cmd(
     if drift_by is not None and drift_by.strip().lower() != "month":
         raise FitError(f"--drift-by: expected 'month', found {drift_by!r}")
     out = Path(out)
+    _check_outputs(("--out", out, None))
     if out.suffix.lower() != ".toml":
         raise FitError(f"--out {out}: expected a .toml file, found '{out.suffix or 'no suffix'}'")
     if not out.parent.exists():
@@ -147,8 +150,14 @@ def validate_cmd(
 
     Per trip and overall: R-square and RMSE of 1 s battery power (all modes and traction), trip energy error.
     """
+    from evenergy._util.io import output_dir
+    from evenergy.realworld.trips import check_lag
     from evenergy.realworld.validation import validate, write_report
 
+    if lag_s is not None:
+        check_lag(lag_s)
+    if report is not None:
+        output_dir(report, what="--report")
     target = _distributed_target(scheduler, workers)
     if target is not None:
         from evenergy.distributed import validate_distributed

@@ -38,9 +38,10 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Plan the charging stops that make a trip fastest (driving + charging + detours)."""
         from evenergy._util.io import atomic_path
-        from evenergy.cli.common import _print_json, _table
+        from evenergy.cli.common import _check_outputs, _print_json, _table
         from evenergy.predict.plan import plan_route, read_chargers, route_from_gpx
 
+        _check_outputs(("--out", out, (".geojson", ".json")))
         soc0, reserve, top = (
             percent("--soc", soc),
             percent("--min-arrival-soc", min_arrival_soc),

@@ -8,6 +8,9 @@ from typing import Any, Optional
 import typer
 
 from evenergy.cli.common import (
+    FIGURE_SUFFIXES,
+    TABLE_SUFFIXES,
+    _check_outputs,
     _distributed_target,
     _partition_progress,
     _print_distributed,
@@ -75,6 +78,11 @@ def predict_cmd(
     from evenergy import predict as P
     from evenergy._util.io import read_table, write_table
 
+    distributed = segments is not None and (scheduler is not None or workers is not None)
+    _check_outputs(
+        ("--out", out, "dir" if distributed else TABLE_SUFFIXES),
+        ("--plot", plot, FIGURE_SUFFIXES),
+    )
     if segments is not None:
         if trip is not None:
             raise EvEnergyError("predict: give a trip or --segments FILE, not both")
@@ -213,6 +221,7 @@ def range_cmd(
     """Remaining range for a driving pattern, repeated until the energy above the reserve is spent."""
     from evenergy import predict as P
 
+    _check_outputs(("--plot", plot, FIGURE_SUFFIXES))
     if cycle is not None and trip is not None:
         raise EvEnergyError("range: give --cycle or --trip, not both")
     pattern = trip if trip is not None else (cycle or "wltc3b")
@@ -288,6 +297,7 @@ def sweep_cmd(
     from evenergy._util.io import write_table
     from evenergy.predict import sweeps as SW
 
+    _check_outputs(("--out", out, TABLE_SUFFIXES), ("--plot", plot, FIGURE_SUFFIXES))
     params = [SW.parse_param(p) for p in param]
     df = SW.sweep(
         vehicle,

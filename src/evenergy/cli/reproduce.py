@@ -17,8 +17,10 @@ def reproduce_cmd(
     """Run the article end to end and write the reproduction report."""
     from rich.progress import Progress
 
+    from evenergy.cli.common import _check_outputs
     from evenergy.report.reproduction import STEPS, reproduce
 
+    _check_outputs(("--out", out, "dir"))
     with Progress(transient=True) as bar:
         task = bar.add_task("reproducing", total=len(STEPS))
         done = {"n": 0}

@@ -8,6 +8,9 @@ from typing import Optional
 import typer
 
 from evenergy.cli.common import (
+    FIGURE_SUFFIXES,
+    TABLE_SUFFIXES,
+    _check_outputs,
     _distributed_target,
     _partition_progress,
     _print_distributed,
@@ -53,6 +56,11 @@ def simulate_cmd(
     from evenergy._util.io import read_table, write_table
     from evenergy.engine import simulation as sim
 
+    distributed = scenarios is not None and (scheduler is not None or workers is not None)
+    _check_outputs(
+        ("--out", out, "dir" if distributed else TABLE_SUFFIXES),
+        ("--plot", plot, FIGURE_SUFFIXES),
+    )
     given = [x is not None for x in (cycle, trip, scenarios)]
     if scenarios is not None:
         if trip is not None:

@@ -43,8 +43,10 @@ def vehicle_new(
 ) -> None:
     """Build a complete vehicle file from spec-sheet values and cited priors."""
     from evenergy._util.io import atomic_path
+    from evenergy.cli.common import _check_outputs
     from evenergy.vehicle.new import vehicle_from_specs
 
+    _check_outputs(("--out", out, (".toml",)))
     abc: tuple[float, float, float] | None = None
     if coastdown is not None:
         a_n, b_n, c_n = _numbers(coastdown, "coastdown", 3)

@@ -6,6 +6,10 @@ A user's file carries its units in its column names:
 * exactly one of ``speed_mps``, ``speed_kmh``, ``speed_mph`` — required, finite and >= 0;
 * at most one of ``grade_rad``, ``grade_pct`` (rise over run x 100), ``elevation_m`` — optional.
   An elevation profile is turned into a grade over the distance driven (see :mod:`evenergy.cycles.grade`).
+  ``grade_rad`` beside ``elevation_m`` (the table ``evenergy import`` writes) uses ``grade_rad``.
+* each column once: a name that appears twice is an error (no silent choice of one of them);
+* at most ``EVENERGY_MAX_TRACE_SAMPLES`` rows (default in :data:`evenergy.bounds.SIZE_LIMITS`), counted
+  before the table is read.
 
 Lines starting with ``#`` in a CSV are comments. Any problem raises :class:`evenergy.errors.CycleError`
 with a one-line message naming the file, the 1-based data row, what was expected and what was found.
@@ -19,7 +23,7 @@ import numpy as np
 
 from evenergy.cycles.grade import WINDOW_M
 from evenergy.cycles.grade import grade_from_trace as grade_from_elevation
-from evenergy.errors import CycleError, where
+from evenergy.errors import CycleError, EvEnergyError, where
 from evenergy.units import MPH_TO_MPS, pct_to_rad
 
 SPEED_COLUMNS = {"speed_mps": 1.0, "speed_kmh": 1.0 / 3.6, "speed_mph": MPH_TO_MPS}
@@ -53,16 +57,38 @@ def read_packaged_csv(path: Path) -> tuple[np.ndarray, np.ndarray, str]:
 def _read_table(path: Path):
     import pandas as pd
 
+    from evenergy._util.io import check_unique_columns
+    from evenergy.bounds import check_size
+
     suffix = path.suffix.lower()
     try:
         if suffix in (".parquet", ".pq"):
-            return pd.read_parquet(path)
+            import pyarrow.parquet as pq
+
+            check_size("trace_samples", pq.ParquetFile(path).metadata.num_rows, str(path), CycleError)
+            df = pd.read_parquet(path)
+            check_unique_columns(df.columns, path)
+            return df
         if suffix in (".csv", ".txt", ""):
+            check_size("trace_samples", _count_lines(path), str(path), CycleError)
+            head = pd.read_csv(path, comment="#", skipinitialspace=True, dtype=str, header=None, nrows=1)
+            check_unique_columns(head.iloc[0].tolist() if len(head) else [], path)
             return pd.read_csv(path, comment="#", skipinitialspace=True, dtype=str, keep_default_na=False)
-    except (OSError, ValueError) as exc:  # pandas' parser errors are ValueErrors
+    except EvEnergyError:
+        raise
+    except (OSError, ValueError) as exc:  # pandas' parser errors are ValueErrors (pyarrow's too)
         msg = " ".join(str(exc).split())
         raise CycleError(f"{path}: cannot be read as a {suffix.lstrip('.') or 'CSV'} table ({msg})") from None
     raise CycleError(f"{path}: expected a .csv or .parquet cycle file, found a '{suffix}' file")
+
+
+def _count_lines(path: Path, chunk: int = 1 << 20) -> int:
+    """Lines of a text file, counted in chunks (no more memory than one chunk)."""
+    n = 0
+    with open(path, "rb") as f:
+        while block := f.read(chunk):
+            n += block.count(b"\n")
+    return n
 
 
 def _numeric_column(df, col: str, path: Path) -> np.ndarray:
@@ -136,6 +162,9 @@ def load_cycle_file(path, *, name: str | None = None, elevation_window_m: float 
     if len(speed_cols) > 1:
         raise CycleError(f"{path}: expected exactly one speed column, found {', '.join(speed_cols)}")
     grade_cols = [c for c in GRADE_COLUMNS if c in cols]
+    if grade_cols == ["grade_rad", "elevation_m"]:
+        # the table `evenergy import` writes: the grade derived from the elevation, and the elevation
+        grade_cols = ["grade_rad"]
     if len(grade_cols) > 1:
         raise CycleError(f"{path}: expected at most one of {', '.join(GRADE_COLUMNS)}, found {', '.join(grade_cols)}")
     if len(df) < 2:

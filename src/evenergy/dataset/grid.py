@@ -12,7 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from evenergy.bounds import BOUNDS
+from evenergy._util.io import read_text_bounded
+from evenergy.bounds import BOUNDS, check_size
 from evenergy.cycles.synthetic import MODES, ZOE_0_100_S, ProfileRanges, frange
 from evenergy.errors import GridError
 
@@ -94,6 +95,12 @@ class Grid:
 
     def validate(self) -> Grid:
         src = self.source
+        check_size(
+            "scenarios",
+            float(np.prod([float(len(getattr(self, k))) for k in ("wind_mps", "slope_deg", "crr", "mass_kg")])),
+            f"{src}: the ranges wind_mps x slope_deg x crr x mass_kg",
+            GridError,
+        )
         for key, (lo, hi, inc_lo, inc_hi, expected) in _RANGE_KEYS.items():
             vals = getattr(self, key)
             if len(vals) == 0:
@@ -182,6 +189,7 @@ def _range_values(src: str, key: str, spec: Any) -> tuple[float, ...]:
         raise GridError(f"{src}, key '{key}.step': expected a step > 0 (ranges go from min up to max), found {step:g}")
     if hi < lo:
         raise GridError(f"{src}, key '{key}': expected a non-empty range (min <= max), found min {lo:g} > max {hi:g}")
+    check_size("range_values", math.floor((hi - lo) / step) + 1, f"{src}, key '{key}.step' ({step:g})", GridError)
     vals = frange(lo, hi, step)
     if key == "decel_v0_kmh":
         vals = tuple(reversed(vals))
@@ -228,7 +236,7 @@ def load_grid(path: str | Path) -> Grid:
     """
     path = Path(path)
     try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+        raw = tomllib.loads(read_text_bounded(path, what="grid file"))
     except FileNotFoundError:
         raise GridError(f"{path}: grid file not found") from None
     except tomllib.TOMLDecodeError as exc:

@@ -25,9 +25,11 @@ def plot_simulation(ts, summary: dict, path: str | Path) -> Path:
     ax[2].plot(t, ts["soc"] * 100, color="tab:green")
     ax[2].set_ylabel("SOC (%)")
     ax[2].set_xlabel("time (s)")
+    cons = summary["consumption_wh_per_km"]
     fig.suptitle(
         f"{summary['vehicle']} on {summary['cycle']} ({summary['engine']}): "
-        f"{summary['consumption_wh_per_km']:.1f} Wh/km, {summary['energy_kwh']:.3f} kWh"
+        + (f"{cons:.1f} Wh/km, " if cons is not None else "")
+        + f"{summary['energy_kwh']:.3f} kWh"
     )
     for a in ax:
         a.grid(alpha=0.3)

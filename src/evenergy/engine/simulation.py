@@ -38,7 +38,9 @@ if TYPE_CHECKING:  # pandas is imported where a DataFrame is made: a single run'
 
 ENGINES = ("backward", "forward")
 #: The conditions checked against evenergy.bounds.BOUNDS (by Conditions.validate and simulate_batch).
-CONDITION_BOUNDS = ("payload_kg", "soc0", "temp_c", "slope_deg", "wind_mps", "aux_extra_w", "crr")
+CONDITION_BOUNDS = ("payload_kg", "soc0", "temp_c", "battery_temp_c", "slope_deg", "wind_mps", "aux_extra_w", "crr")
+_OPTIONAL_CONDITIONS = ("crr", "battery_temp_c")  # None (a condition) or NaN (a scenario cell): the default
+NOT_MOVING_NOTE = "the trip does not move (distance 0 km): no consumption per km"
 PARALLEL_MIN = 8
 """Smallest batch run on the parallel kernels; smaller ones run serially (no thread start-up)."""
 DEFAULT_SUBSTEPS = 10
@@ -99,7 +101,7 @@ class Conditions:
     def validate(self) -> Conditions:
         for name in CONDITION_BOUNDS:
             value = getattr(self, name)
-            if value is not None or name != "crr":
+            if value is not None or name not in _OPTIONAL_CONDITIONS:
                 bounds.check(name, value, where="condition")
         if self.wind_model not in dynamics.WIND_MODELS:
             raise SimulationError(
@@ -352,16 +354,18 @@ def simulate(
     columns = {name: raw[name] for name in TIMESERIES_COLUMNS}
     acc = accs[0] if len(accs) == 1 else _combine_runs(accs, [b - a for a, b, _ in runs])
     summary = summarize(acc, cv, cond, tr.name, engine)
+    if summary["consumption_wh_per_km"] is None:
+        summary["notes"] = [NOT_MOVING_NOTE]
     below = raw["soc"][1:] < 0.0
     summary["n_below_empty"] = int(np.count_nonzero(below))
     summary["below_empty"] = summary["n_below_empty"] > 0
     if summary["below_empty"]:
         k = int(np.argmax(below)) + 1
         km = float(np.sum(0.5 * (raw["speed_mps"][1 : k + 1] + raw["speed_mps"][:k]) * np.diff(tr.time_s[: k + 1])))
-        summary["notes"] = [
+        summary.setdefault("notes", []).append(
             f"the battery runs below its usable window {tr.time_s[k] - tr.time_s[0]:g} s ({km / 1000.0:.2f} km) "
             f"into the trace; {summary['n_below_empty']} steps are below empty (displayed SOC < 0)"
-        ]
+        )
     if head_wind_mps is not None:
         summary["wind_runs"] = len(runs)
     return SimulationResult(columns, summary)
@@ -438,7 +442,8 @@ def summarize(acc: np.ndarray, cv: CompiledVehicle, cond: Conditions, cycle_name
         "duration_s": a["duration_s"],
         "distance_km": dist_km,
         "energy_kwh": e_kwh,
-        "consumption_wh_per_km": e_kwh * 1000.0 / dist_km if dist_km > 0 else float("nan"),
+        # a trace that never moves has no consumption per km: None (JSON null, with a note), never NaN
+        "consumption_wh_per_km": e_kwh * 1000.0 / dist_km if dist_km > 0 else None,
         **{name: a[src] / J_PER_KWH for name, src in ENERGY_SUMMARY.items()},
         "soc_start": cond.soc0,
         "soc_end": float(cv.displayed_soc(a["soc_end"])),
@@ -607,7 +612,7 @@ def simulate_batch(
 
 def _validate_scenarios(df: dict[str, np.ndarray]) -> None:
     for col in CONDITION_BOUNDS:
-        bounds.check_column(col, df[col], where="scenarios", allow_nan=col == "crr")
+        bounds.check_column(col, df[col], where="scenarios", allow_nan=col in _OPTIONAL_CONDITIONS)
 
 
 def batch_frame(out: np.ndarray, df: dict[str, np.ndarray], cv: CompiledVehicle, engine: str) -> pd.DataFrame:

@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from evenergy._util.io import read_text_bounded
 from evenergy.errors import FitError, ModelFileError
 
 FORMAT_NAME = "evenergy.curve_fit"
@@ -379,7 +380,7 @@ class FitResult:
         """Load a fit written by :meth:`to_json`; a different major format version raises ModelFileError."""
         path = Path(path)
         try:
-            d = json.loads(path.read_text(encoding="utf-8"))
+            d = json.loads(read_text_bounded(path, what="fit file"))
         except FileNotFoundError:
             raise ModelFileError(f"{path}: file not found") from None
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:

@@ -65,7 +65,7 @@ from sklearn.base import BaseEstimator, RegressorMixin
 
 from evenergy import article
 from evenergy._util.figures import save_figure
-from evenergy._util.io import atomic_path
+from evenergy._util.io import atomic_path, read_text_bounded
 from evenergy.errors import FitError, MapInputError, MapNotFittedError, ModelFileError
 from evenergy.units import battery_power_article_sign
 
@@ -800,7 +800,7 @@ def load_map(path):
         except zipfile.BadZipFile as exc:
             raise ModelFileError(f"{path}: damaged zip file ({exc})") from None
     try:
-        d = json.loads(path.read_text(encoding="utf-8"), parse_constant=_refuse_constant)
+        d = json.loads(read_text_bounded(path, what="map file"), parse_constant=_refuse_constant)
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise ModelFileError(
             f"{path}: neither a JSON curve map nor a zip tree map ({type(exc).__name__}: {exc})"

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from evenergy import bounds as B
+from evenergy._util.io import read_text_bounded
 from evenergy.errors import ModelFileError, SimulationError
 
 # ------------------------------------------------------------------------------------------------
@@ -85,6 +86,11 @@ def calibration_path(spec) -> Path | None:
     return None
 
 
+MAX_RESIDUAL_PCT = 1000.0
+"""Largest trip-energy residual a calibration record may hold [%]: a trip that used eleven times the
+predicted energy says the calibration (or its log) is broken, not that the interval is that wide."""
+
+
 def calibration_residuals(data: dict, where: str) -> np.ndarray:
     """Trip-energy residuals r = 100 (E_measured - E_predicted) / E_predicted (%) of a calibration record.
 
@@ -115,8 +121,18 @@ def calibration_residuals(data: dict, where: str) -> np.ndarray:
             f"found {type(res).__name__}"
         )
     r = np.asarray(res, dtype=float)
-    if np.any(~np.isfinite(r)) or np.any(r <= -100):
-        raise ModelFileError(f"{where}, key 'trip_energy_error_pct': expected finite residuals above -100 %")
+    bad = ~np.isfinite(r) | (r <= -100) | (r > MAX_RESIDUAL_PCT)
+    if np.any(bad):
+        k = int(np.argmax(bad))
+        raise ModelFileError(
+            f"{where}, key 'trip_energy_error_pct', entry {k + 1}: expected a residual in (-100, "
+            f"{MAX_RESIDUAL_PCT:g}] %, found {r[k]:g}"
+        )
+    if r.size >= 3 and float(np.ptp(r)) == 0.0:
+        raise ModelFileError(
+            f"{where}, key 'trip_energy_error_pct': expected residuals with some spread, found {r.size} "
+            f"equal values ({r[0]:g} %): an interval of zero width cannot be right"
+        )
     return r
 
 
@@ -160,7 +176,7 @@ def energy_interval(spec=None, confidence: float = 0.9, calibration: str | Path 
             if not path.is_file():
                 raise ModelFileError(f"{path}: calibration file not found")
             try:
-                data = json.loads(path.read_text(encoding="utf-8"))
+                data = json.loads(read_text_bounded(path, what="calibration sidecar"))
             except (OSError, ValueError) as exc:
                 raise ModelFileError(f"{path}: not a readable JSON calibration file ({exc})") from None
             where = str(path)

@@ -63,6 +63,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from evenergy._util.io import read_text_bounded
 from evenergy.errors import EvEnergyError
 from evenergy.predict.charging import ChargingError, charge_limits, cost_of, has_ac, has_dc
 
@@ -321,7 +322,7 @@ def read_chargers(path) -> list[Charger]:
     if not path.is_file():
         raise ChargerFileError(f"{path}: charger file not found")
     try:
-        text = path.read_text(encoding="utf-8-sig")
+        text = read_text_bounded(path, what="charger file", encoding="utf-8-sig")
     except UnicodeDecodeError as exc:
         raise ChargerFileError(f"{path}: expected a UTF-8 text file, found byte {exc.object[exc.start]:#04x}") from None
     if path.suffix.lower() in (".json", ".geojson") or text.lstrip()[:1] in ("{", "["):

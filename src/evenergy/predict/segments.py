@@ -122,6 +122,7 @@ def predict_segments(
         ("decel_mps2", decel_mps2),
         ("stop_idle_s", stop_idle_s),
         ("wind_mps", wind_mps),
+        ("temp_c", temp_c),
     ):
         B.check(name, val, where="segments")
 

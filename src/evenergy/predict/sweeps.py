@@ -94,7 +94,16 @@ def vary(spec, changes: dict[str, float]):
             )
     if extra_mass:
         upd["curb_mass_kg"] = upd.get("curb_mass_kg", spec.curb_mass_kg) + extra_mass
-    return spec.replace(**upd)
+    from evenergy.errors import VehicleFileError
+
+    try:
+        return spec.replace(**upd)
+    except VehicleFileError as exc:
+        # blame the sweep's value, not the vehicle file it was applied to
+        text = str(exc)
+        detail = text[text.index("key ") :] if "key " in text else text
+        given = ", ".join(f"{k}={float(v):g}" for k, v in changes.items())
+        raise SimulationError(f"--param {given}: makes an invalid vehicle: {detail}") from None
 
 
 def sweep(

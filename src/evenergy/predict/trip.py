@@ -206,6 +206,10 @@ def predict_trip(
     dt = np.diff(ts["time_s"].to_numpy(), prepend=ts["time_s"].iloc[0])
     e_cum = np.cumsum(p_b * dt) / 3600.0
     n_inf = int(sum(x["n_infeasible"] for x in summaries))
+    if not dist_km > 0:
+        from evenergy.engine.simulation import NOT_MOVING_NOTE
+
+        notes.append(NOT_MOVING_NOTE)
     if n_inf:
         notes.append(f"{n_inf} step(s) beyond what the powertrain can deliver (motor, adhesion or battery limit)")
     summary = {
@@ -216,7 +220,7 @@ def predict_trip(
         "distance_km": dist_km,
         "duration_s": float(ts["time_s"].iloc[-1] - ts["time_s"].iloc[0]),
         "energy_kwh": energy,
-        "consumption_wh_per_km": energy * 1000.0 / dist_km if dist_km > 0 else float("nan"),
+        "consumption_wh_per_km": energy * 1000.0 / dist_km if dist_km > 0 else None,
         "interval_kwh": [lo, hi],
         "interval_confidence": confidence,
         "interval_source": interval.source,

@@ -270,8 +270,14 @@ def split_trips(
     if len(set(names)) != len(names):
         raise FitError("trips: expected unique trip names, found duplicates")
 
-    def match(pats):
+    def match(pats, option):
         pats = [pats] if isinstance(pats, str) else list(pats)
+        for p in pats:
+            if not any(fnmatch.fnmatch(n, p) or fnmatch.fnmatch(Path(n).stem, p) for n in names):
+                raise FitError(
+                    f"{option} '{p}': matches none of the {len(names)} trip(s) "
+                    f"({', '.join(names[:5])}{', ...' if len(names) > 5 else ''})"
+                )
         return [n for n in names if any(fnmatch.fnmatch(n, p) or fnmatch.fnmatch(Path(n).stem, p) for p in pats)]
 
     if split is not None:
@@ -284,8 +290,8 @@ def split_trips(
         tr = [n for n in names if nums[n] % 2 == 1]
         va = [n for n in names if nums[n] % 2 == 0]
     elif train is not None or validate is not None:
-        tr = match(train) if train is not None else None
-        va = match(validate) if validate is not None else None
+        tr = match(train, "--train") if train is not None else None
+        va = match(validate, "--validate") if validate is not None else None
         if tr is None:
             tr = [n for n in names if n not in set(va)]
         if va is None:

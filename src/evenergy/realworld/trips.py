@@ -23,6 +23,7 @@ shifted by it. The estimate uses no parameter of the model being validated beyon
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,7 +31,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from evenergy.errors import LogFormatError
+from evenergy._util.io import read_text_bounded
+from evenergy.errors import EvEnergyError, LogFormatError
 from evenergy.units import J_PER_KWH
 
 __all__ = [
@@ -47,6 +49,8 @@ __all__ = [
 
 #: Lags (s) searched when aligning battery power with speed.
 MAX_LAG_S = 3.0
+MAX_IMPOSED_LAG_S = 60.0
+"""Largest lag a user may impose [s]: a logger whose power trails its speed by a minute is broken."""
 #: Centred running mean of the logged speed before it is read at the 1 s bin edges (s), off by
 #: default. On the TUM i3 training trips (odd numbers) 0.5 s raised the 1 Hz battery-power R^2 from
 #: 0.9573 to 0.9581 (1.1 s: 0.9569, 2.1 s: 0.9441) and the validation R^2 from 0.9533 to 0.9539, a
@@ -208,6 +212,18 @@ def _proxy_power(t, v, z, mass_kg, crr=0.009, cda_m2=0.7, rho=1.2, rmf=1.05):
     return f * v
 
 
+def check_lag(lag_s, max_lag_s: float = MAX_IMPOSED_LAG_S) -> float:
+    """Raise :class:`EvEnergyError` unless an imposed lag is a finite number of seconds within
+    ``+-max_lag_s`` (default :data:`MAX_IMPOSED_LAG_S`); returns it as a float."""
+    try:
+        value = float(lag_s)
+    except (TypeError, ValueError):
+        raise EvEnergyError(f"--lag: expected a time lag in seconds, found {lag_s!r}") from None
+    if not (math.isfinite(value) and abs(value) <= max_lag_s):
+        raise EvEnergyError(f"--lag: expected a time lag within +-{max_lag_s:g} s, found {value:g} s")
+    return value
+
+
 def estimate_lag(df: pd.DataFrame, vehicle=None, max_lag_s: float = MAX_LAG_S) -> float:
     """Lag (s) of the logged battery power behind the logged speed, by maximum correlation.
 
@@ -305,6 +321,8 @@ def prepare_trip(
     speed = smooth_speed(t, speed, speed_smooth_s)
     if lag_s is None:
         lag_s = estimate_lag(df, vehicle, max_lag_s)
+    else:
+        check_lag(lag_s)
     lag_s = float(lag_s)
     # the model at time t sees the speed at t - lag
     shifted = np.clip(np.interp(t - lag_s, t, speed), 0.0, None)
@@ -426,7 +444,7 @@ class TemperatureModel:
             side = Path(str(src) + ".calibration.json")
             if side.is_file():
                 try:
-                    d = json.loads(side.read_text(encoding="utf-8")).get("temperature_model", {})
+                    d = json.loads(read_text_bounded(side, what="calibration sidecar")).get("temperature_model", {})
                 except (OSError, ValueError):
                     raise LogFormatError(
                         f"{side}: expected the JSON record of a calibration, found unreadable text"

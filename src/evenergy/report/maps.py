@@ -4,6 +4,7 @@ Figures 11-14, from a synthetic dataset and/or the article's per-mode fits on re
 
 from __future__ import annotations
 
+import contextlib
 import json
 from collections.abc import Sequence
 from pathlib import Path
@@ -99,9 +100,6 @@ def fit_maps(
             )
             outputs.append((res.to_json, out / f"fit_logs_{mode_name}.json"))
         texts.append("\n\n".join(block))
-    out.mkdir(parents=True, exist_ok=True)
-    if plot_dir is not None:
-        plot_dir.mkdir(parents=True, exist_ok=True)
     table_text = "\n\n".join(texts) + "\n"
 
     def write_text(text: str):
@@ -115,9 +113,27 @@ def fit_maps(
 
     outputs.append((write_text(table_text), out / "tables.txt"))
     outputs.append((write_text(json.dumps(rows, indent=2) + "\n"), out / "table6.json"))
-    for write, path in outputs:
-        write(path)
+    _write_all(outputs, out, plot_dir)
     return rows, table_text, [path for _, path in outputs]
+
+
+def _write_all(outputs, out: Path, plot_dir: Path | None) -> None:
+    """Write every output into temporary folders beside ``out`` (and ``plot_dir``) and swap them in at
+    the end (:func:`evenergy._util.io.atomic_dir`): a failure halfway leaves the old outputs untouched
+    and no stray files."""
+    from evenergy._util.io import atomic_dir
+
+    out = Path(out)
+    same = plot_dir is None or Path(plot_dir).resolve() == out.resolve()
+    with contextlib.ExitStack() as stack:
+        tmp_out = stack.enter_context(atomic_dir(out))
+        tmp_plots = tmp_out if same else stack.enter_context(atomic_dir(Path(plot_dir)))  # type: ignore[arg-type]
+        for write, path in outputs:
+            path = Path(path)
+            if path.parent.resolve() == out.resolve():
+                write(tmp_out / path.name)
+            else:
+                write(tmp_plots / path.name)
 
 
 __all__ = [

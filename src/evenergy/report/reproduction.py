@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from evenergy import article
-from evenergy._util.io import atomic_path
+from evenergy._util.io import atomic_dir, atomic_path
 from evenergy.version import __version__
 
 QUICK_GRID = {
@@ -388,9 +388,19 @@ def reproduce(
     from evenergy.vehicle.spec import load_vehicle
 
     t0 = time.perf_counter()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     spec = load_vehicle(vehicle)
+    if logs:  # read every log first: a bad one fails now, not after minutes of work
+        from evenergy.realworld.logs import read_log
+
+        for p in logs:
+            read_log(p)
+    # the whole report is built in a temporary folder beside out_dir and swapped in at the end: a
+    # failure leaves the old report untouched and no stray files
+    with atomic_dir(out_dir) as out:
+        return _reproduce_into(out, spec, logs, quick, progress, t0)
+
+
+def _reproduce_into(out: Path, spec, logs, quick: bool, progress, t0: float) -> dict[str, Any]:
     say = progress or (lambda step: None)
     results: dict[str, Any] = {
         "meta": {

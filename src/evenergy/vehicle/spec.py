@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
 
+from evenergy._util.io import read_text_bounded
 from evenergy._util.tables import interp2
 from evenergy.errors import UnknownPresetError, VehicleFileError
 from evenergy.units import RPM_TO_RADPS, G
@@ -636,7 +637,7 @@ def _load_vehicle_file_cached(path: str, size: int, mtime_ns: int) -> VehicleSpe
 
 def _load_vehicle_file(path: Path) -> VehicleSpec:
     try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+        raw = tomllib.loads(read_text_bounded(path, what="vehicle file"))
     except tomllib.TOMLDecodeError as exc:
         detail = str(exc)
         raise VehicleFileError(f"{path}: expected valid TOML, found {detail[:1].lower()}{detail[1:]}") from None

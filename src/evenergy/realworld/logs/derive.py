@@ -108,12 +108,20 @@ def resample_1hz(df: pd.DataFrame, period_s: float = 1.0) -> pd.DataFrame:
     Adds ``dt_s`` (bin length), ``accel_mps2`` (energy-consistent acceleration) and
     ``distance_m`` (distance at the bin start). Text columns take the value at the bin start.
     """
-    if period_s <= 0:
+    if not (np.isfinite(period_s) and period_s > 0):
         raise LogFormatError(f"resample: expected a positive period, found {period_s} s")
     t = df["time_s"].to_numpy(dtype=float)
     if t.size < 2:
         raise LogFormatError(f"{df.attrs.get('source_file', 'log')}: expected at least two samples to resample")
     t_end = t[-1]
+    from evenergy.bounds import check_size
+
+    check_size(
+        "resampled_rows",
+        (t_end - t[0]) / period_s + 1,
+        f"{df.attrs.get('source_file', 'log')}: resampling {t_end - t[0]:g} s on {period_s:g} s bins",
+        LogFormatError,
+    )
     edges = np.arange(t[0], t_end, period_s)
     if t_end - edges[-1] > 1e-9 * max(1.0, abs(t_end)):
         edges = np.append(edges, t_end)

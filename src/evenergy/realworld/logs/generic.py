@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from evenergy._util.io import read_text_bounded
 from evenergy.errors import LogFormatError
 from evenergy.realworld.logs._common import (
     COLUMNS,
@@ -110,7 +111,7 @@ def parse_column_map(spec) -> dict:
     if s.lower().endswith(".toml") or (Path(s).is_file() and "=" not in s):
         p = Path(s)
         try:
-            d = tomllib.loads(p.read_text(encoding="utf-8"))
+            d = tomllib.loads(read_text_bounded(p, what="column map"))
         except FileNotFoundError:
             raise LogFormatError(f"{p}: column map file not found") from None
         except tomllib.TOMLDecodeError as exc:
