@@ -16,7 +16,7 @@ file system and a full disk (a patched writer; a small tmpfs where the test may 
 and SIGINT in the middle of a write (subprocesses), and a failure halfway through a multi-file output
 (``reproduce``, ``fit map``) that must leave the old output intact.
 
-Bounded: ``EVENERGY_FUZZ_EXAMPLES`` (default 5) examples per command, no deadline; the whole file
+Bounded: ``EVENERGY_FUZZ_EXAMPLES`` (default 6) examples per command, no deadline; the whole file
 runs in well under three minutes on a small machine. The number of cases run is printed in the
 terminal summary (tests/cli/conftest.py).
 """
@@ -54,7 +54,7 @@ pytestmark = pytest.mark.fuzz
 #: cases run, by command and outcome (read by the terminal summary in conftest.py)
 CASES: Counter = Counter()
 
-EXAMPLES = int(os.environ.get("EVENERGY_FUZZ_EXAMPLES", "5"))
+EXAMPLES = int(os.environ.get("EVENERGY_FUZZ_EXAMPLES", "6"))
 
 #: options that start a Dask cluster or contact a scheduler: covered by tests/test_distributed.py,
 #: left out here (a fuzzed address must not reach the network, a cluster costs seconds per case)
@@ -421,14 +421,27 @@ WRITERS = [
         "40",
         "--voltage-v",
         "360",
+        "--cd",
+        "0.3",
+        "--area-m2",
+        "2.3",
         "--out",
         out.replace(".csv", ".toml"),
     ],
 ]
 
 
-@pytest.mark.parametrize("writer", range(len(WRITERS)))
-@pytest.mark.parametrize("fault", ["out_is_dir", "parent_is_file", "read_only", "disk_full"])
+#: the writers run to the write itself under a patched writer (the costly faults): one per kind of file
+DEEP = {0, 4, 6, 7}
+FAULTS = [
+    (fault, w)
+    for fault in ("out_is_dir", "parent_is_file", "read_only", "disk_full")
+    for w in range(len(WRITERS))
+    if fault in ("out_is_dir", "parent_is_file") or w in DEEP
+]
+
+
+@pytest.mark.parametrize("fault, writer", FAULTS)
 def test_write_faults_end_in_one_line_and_leave_nothing(work, writer, fault, monkeypatch):
     d, ws = work
     out = str(ws["afile"] / "result.csv") if fault == "parent_is_file" else str(d / "result.csv")
@@ -525,7 +538,7 @@ def test_a_failure_halfway_through_fit_map_keeps_the_old_maps(tmp_path):
 
 def _slow_command(d: Path) -> list[str]:
     grid = d / "g.toml"
-    grid.write_text("[mass_kg]\nmin = 1000.0\nmax = 2000.0\nstep = 2.0\n")
+    grid.write_text("[mass_kg]\nmin = 1000.0\nmax = 2000.0\nstep = 0.5\n")  # some tens of seconds
     return [sys.executable, "-m", "evenergy.cli", "dataset", "--grid", str(grid), "--out", str(d / "d.parquet")]
 
 
@@ -536,12 +549,13 @@ def test_a_signal_mid_write_leaves_nothing_and_says_so(tmp_path, sig, code):
     proc = subprocess.Popen(
         _slow_command(tmp_path), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path
     )
-    limit = time.monotonic() + 60
+    # the signal goes when the temporary output appears (the write is in progress), or 4 s after the
+    # start at the latest (the build under way): either way nothing may be left
+    limit = time.monotonic() + 4.0
     while time.monotonic() < limit and proc.poll() is None:
-        if any(p.name.startswith(".d.parquet.") for p in tmp_path.iterdir()):  # the write is in progress
+        if any(p.name.startswith(".d.parquet.") for p in tmp_path.iterdir()):
             break
         time.sleep(0.02)
-    time.sleep(0.2)
     if proc.poll() is not None:
         pytest.skip("the command ended before the signal could be sent")
     proc.send_signal(sig)

@@ -9,9 +9,7 @@ import json
 import math
 import os
 import signal
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -352,36 +350,3 @@ def test_atomic_dir_keeps_the_old_output_when_the_build_fails(tmp_path):
     assert (out / "mine.txt").read_text() == "the user's"  # a folder of the user's is never emptied
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
     assert sorted(p.name for p in out.iterdir()) == ["figures", "mine.txt", "report.html"]
-
-
-# ------------------------------------------------------------------------------------------------
-# signals (subprocesses)
-
-
-def _slow_command(tmp_path: Path) -> list[str]:
-    grid = tmp_path / "g.toml"
-    grid.write_text("[mass_kg]\nmin = 1000.0\nmax = 2000.0\nstep = 2.0\n")  # a dataset of some seconds
-    return [sys.executable, "-m", "evenergy.cli", "dataset", "--grid", str(grid), "--out", str(tmp_path / "d.parquet")]
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
-def test_a_signal_mid_run_leaves_nothing_and_says_so(tmp_path, sig, code):
-    env = dict(os.environ, PYTHONPATH=str(REPO / "src"))
-    env.pop("EVENERGY_DEBUG", None)
-    proc = subprocess.Popen(
-        _slow_command(tmp_path), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path
-    )
-    # wait until the temporary output exists: the signal arrives mid-write
-    deadline = time.monotonic() + 240
-    while time.monotonic() < deadline and proc.poll() is None:
-        if any(p.name.startswith(".d.parquet.") for p in tmp_path.iterdir()):
-            break
-        time.sleep(0.05)
-    if proc.poll() is not None:
-        pytest.skip("the command finished before the signal could be sent")
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=120)
-    assert proc.returncode == code, err
-    assert one_error(err).startswith("error: interrupted, nothing written")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.toml"]
