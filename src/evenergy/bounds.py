@@ -165,7 +165,6 @@ __all__ = [
 SIZE_LIMITS: dict[str, tuple[int, str, str]] = {
     "range_values": (100_000, "EVENERGY_MAX_RANGE_VALUES", "values in one range"),
     "scenarios": (50_000_000, "EVENERGY_MAX_SCENARIOS", "scenarios"),
-    "dataset_rows": (2_000_000_000, "EVENERGY_MAX_DATASET_ROWS", "dataset rows"),
     "trace_samples": (5_000_000, "EVENERGY_MAX_TRACE_SAMPLES", "samples in one trace"),
     "resampled_rows": (20_000_000, "EVENERGY_MAX_RESAMPLED_ROWS", "resampled rows"),
 }
