@@ -65,3 +65,23 @@ def shared_data() -> Path:
     if not SHARED_DATA.is_dir():
         pytest.skip(f"shared data {SHARED_DATA} is absent")
     return SHARED_DATA
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    """The fuzz suite's count of cases (tests/cli/test_fuzz_commands.py), when it ran."""
+    import sys
+
+    fuzz = next((m for name, m in sys.modules.items() if name.endswith("test_fuzz_commands")), None)
+    cases = getattr(fuzz, "CASES", None)
+    if not cases:
+        return
+    by_outcome: dict[str, int] = {}
+    for (_, outcome), n in cases.items():
+        by_outcome[outcome] = by_outcome.get(outcome, 0) + n
+    parts = ", ".join(f"{n} {k}" for k, n in sorted(by_outcome.items()))
+    seconds = getattr(fuzz, "SECONDS", [0.0])[0]
+    terminalreporter.write_sep("-", "fuzz")
+    terminalreporter.write_line(
+        f"fuzz: {sum(cases.values())} cases over {len({c for c, _ in cases})} commands and faults ({parts}), "
+        f"{seconds:.0f} s in the fuzz file"
+    )

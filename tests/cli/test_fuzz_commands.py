@@ -18,7 +18,7 @@ and SIGINT in the middle of a write (subprocesses), and a failure halfway throug
 
 Bounded: ``EVENERGY_FUZZ_EXAMPLES`` (default 6) examples per command, no deadline; the whole file
 runs in well under three minutes on a small machine. The number of cases run is printed in the
-terminal summary (tests/cli/conftest.py).
+terminal summary (tests/conftest.py).
 """
 
 from __future__ import annotations
@@ -51,8 +51,18 @@ REPO = Path(__file__).resolve().parents[2]
 
 pytestmark = pytest.mark.fuzz
 
-#: cases run, by command and outcome (read by the terminal summary in conftest.py)
+#: cases run, by command and outcome, and the seconds spent in this file's tests (read by the
+#: terminal summary in tests/conftest.py)
 CASES: Counter = Counter()
+SECONDS = [0.0]
+
+
+@pytest.fixture(autouse=True)
+def _timed():
+    t0 = time.monotonic()
+    yield
+    SECONDS[0] += time.monotonic() - t0
+
 
 EXAMPLES = int(os.environ.get("EVENERGY_FUZZ_EXAMPLES", "6"))
 
