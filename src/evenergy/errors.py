@@ -9,7 +9,14 @@ from __future__ import annotations
 
 
 class EvEnergyError(Exception):
-    """Base class of every error the project raises for bad input or an impossible request."""
+    """Base class of every error the project raises for bad input or an impossible request.
+
+    Parameters
+    ----------
+    message : str
+        What went wrong, naming the file, row or key, what was expected and what was found; folded
+        onto one line (the CLI prints it as ``error: <message>``).
+    """
 
     exit_code = 2
 

@@ -789,7 +789,23 @@ def _refuse_constant(name: str):
 
 
 def load_map(path):
-    """Load a map saved by :meth:`CurveMap.save` (JSON) or :meth:`GradientBoostingMap.save` (zip)."""
+    """Load a map saved by :meth:`CurveMap.save` (JSON) or :meth:`GradientBoostingMap.save` (zip).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The map file; a zip archive is read as a tree map, anything else as a JSON curve map.
+
+    Returns
+    -------
+    CurveMap or GradientBoostingMap
+        The fitted map, ready to ``predict``.
+
+    Raises
+    ------
+    evenergy.errors.ModelFileError
+        The file is missing, damaged or not a map of this package (the message names the file and key).
+    """
     path = Path(path)
     if not path.is_file():
         raise ModelFileError(f"{path}: file not found")
