@@ -85,6 +85,60 @@ def test_results_hold_the_sections(quick_report):
         assert f in html
 
 
+LEGEND_NUMBER = re.compile(r"(?:R² = |RMSE = )(-?\d[\d.e+-]*)")
+
+
+def test_every_figure_legend_number_is_the_number_of_its_table(quick_report):
+    """Figures 11-14 print R² and RMSE in their legends; each must be, as printed, the value the report's
+    table gives for the same fit (Table 6 test rows for Figure 11, Tables 7-8 all rows for 12-14)."""
+    results = json.loads((quick_report / "results.json").read_text())
+    md = (quick_report / "report.md").read_text()
+    cells = set(_table_cells(md))
+    figures = results["figures"]
+    assert {"figure11", "figure12", "figure13", "figure14"} <= set(figures)
+    for name, fig in figures.items():
+        if fig["table"] == "table_6":
+            rows = [r for r in results["table_6"]["rows"] if r["split"] == "test"]
+            table_values = {fmt(r[k]) for r in rows for k in ("r2", "rmse_w")}
+        else:
+            fit = results["tables_7_8"][fig["table"].split(".", 1)[1]]["all_rows"]
+            table_values = {fmt(fit["r2"]), fmt(fit["rmse"])}
+        printed = [n for legend in fig["legend"] for n in LEGEND_NUMBER.findall(legend)]
+        assert printed, f"{name}: no R² or RMSE in its legend {fig['legend']}"
+        for n in printed:
+            assert n in table_values, f"{name}: legend prints {n}, its table has {sorted(table_values)}"
+            assert n in cells, f"{name}: legend prints {n}, which no table cell of report.md shows"
+
+
+def test_figure_14_is_restricted_where_the_efficiency_is_defined(quick_report):
+    results = json.loads((quick_report / "results.json").read_text())
+    eta = results["tables_7_8"]["regen_efficiency"]
+    assert eta["min_mech_power_w"] >= 1000.0
+    md = (quick_report / "report.md").read_text()
+    caption = next(line for line in md.splitlines() if line.startswith("*Figure 14"))
+    assert f"|P_mech| > {eta['min_mech_power_w'] / 1000:g} kW" in caption
+
+
+def test_inline_code_renders_as_code_not_backticks(quick_report):
+    html = (quick_report / "report.html").read_text()
+    body = re.sub(r"data:image/png;base64,[A-Za-z0-9+/=]+", "", html)
+    assert "<code>" in body
+    assert "`" not in body, "a literal backtick in report.html: Markdown left unrendered"
+
+
+def test_energy_breakdown_closes_on_the_battery_energy(quick_report):
+    """The energy chart's parts close the balance: the car starts and ends at rest on a flat road, so the
+    net energy at the battery terminals is what drag, rolling, the motor, the driveline, the auxiliaries
+    and the friction brakes dissipated (the battery's own resistance loss comes on top, inside the pack)."""
+    results = json.loads((quick_report / "results.json").read_text())
+    for row in results["cycle_energy"]:
+        b = row["breakdown_wh_per_km"]
+        assert b["regen_recovered"] < 0.0 and b["aero"] > 0 and b["rolling"] > 0
+        outside_pack = sum(v for k, v in b.items() if k not in ("regen_recovered", "battery"))
+        terminal = row["backward_wh_per_km"]
+        assert outside_pack == pytest.approx(terminal, rel=0.03), (row["cycle"], b, terminal)
+
+
 def _chromium():
     for name in ("chromium", "chromium-browser", "google-chrome"):
         path = shutil.which(name)
@@ -121,6 +175,8 @@ def test_report_renders_in_headless_chromium(quick_report, tmp_path):
     title = re.search(r"<title>(.*?)</title>", dom.stdout)
     n_figures = (quick_report / "report.html").read_text().count("<img ")
     assert title is not None and title.group(1) == f"IMAGES-OK-{n_figures}", dom.stderr[-500:]
+    shown = re.sub(r"data:image/png;base64,[A-Za-z0-9+/=]+", "", dom.stdout)
+    assert "<code>" in shown and "`" not in shown, "inline code must render as <code>, never as backticks"
     ARTIFACTS.mkdir(exist_ok=True)
     shot = ARTIFACTS / "report.png"
     subprocess.run(

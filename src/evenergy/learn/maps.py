@@ -1137,6 +1137,7 @@ def fit_article_maps(
     random_state: int | None = 0,
     exclude_flagged: bool = True,
     include_acceleration: bool = True,
+    min_eta_power_w: float | None = None,
 ) -> dict[str, ArticleFit]:
     """The article's per-mode fits (Sections 5.2.1-5.3, Tables 6-8) on synthetic data or on logs.
 
@@ -1154,8 +1155,10 @@ def fit_article_maps(
     ``mode`` traction/regen_braking/regen_coasting/standstill (:mod:`evenergy.realworld.logs`) and a
     ``p_mech_w`` column computed from the vehicle physics. Regenerating rows need
     ``p_mech_w < -min_mech_power_w``, which keeps eta away from a division by a near-zero power.
-    exp2 fits use at most ``max_samples`` rows drawn with ``random_state``; each result also gives R-square
-    and RMSE on all its rows (``all_rows``).
+    ``min_eta_power_w`` (default ``min_mech_power_w``) is the same bound for the efficiency alone: the
+    ratio is only defined where ``|p_mech_w|`` is well above the auxiliary draw that the battery power
+    also carries. exp2 fits use at most ``max_samples`` rows drawn with ``random_state``; each result also
+    gives R-square and RMSE on all its rows (``all_rows``).
     """
     if source not in ("synthetic", "logs"):
         raise FitError(f"source '{source}': expected 'synthetic' or 'logs'")
@@ -1189,6 +1192,9 @@ def fit_article_maps(
             raise FitError(f"{what}: {_ARTICLE_FITS[name][2]} needs at least 10 rows, found {int(m.sum())}")
         out[name] = _fit_one(name, p_mech[m], y_art[m], max_samples, rng)
     eta_rows = decel & (accel < 0.0)
+    if min_eta_power_w is not None:
+        _check_number("fit_article_maps", "min_eta_power_w", min_eta_power_w, lo=0.0)
+        eta_rows &= p_mech < -min_eta_power_w
     if eta_rows.sum() < 10:
         raise FitError(
             f"{what}: the regeneration efficiency needs at least 10 decelerating rows, found {int(eta_rows.sum())}"
@@ -1222,8 +1228,12 @@ def _plt():
     return figures
 
 
-def plot_acceleration_map(result: AccelerationMaps, path) -> Path:
-    """Figure 11 style: battery vs mechanical power (acceleration mode, test rows), article sign, with the maps."""
+def plot_acceleration_map(result: AccelerationMaps, path, labels: dict[str, str] | None = None) -> Path:
+    """Figure 11 style: battery vs mechanical power (acceleration mode, test rows), article sign, with the maps.
+
+    ``labels`` (``{"gbm": ..., "exp2": ...}``) replaces the legend entries of the maps, so that a report can
+    print there the very numbers of its table."""
+    labels = labels or {}
     plt = _plt()
     X, y = result.X_test, result.y_test
     p = X["p_mech_w"].to_numpy(float)
@@ -1247,7 +1257,7 @@ def plot_acceleration_map(result: AccelerationMaps, path) -> Path:
             alpha=0.35,
             color="tab:green",
             rasterized=True,
-            label=f"gradient-boosted map (test R² = {test['gbm']['r2']:.4f})",
+            label=labels.get("gbm", f"gradient-boosted map (test R² = {test['gbm']['r2']:.4f})"),
         )
     if "exp2" in result.maps:
         grid = np.linspace(p.min(), p.max(), 400)
@@ -1256,7 +1266,9 @@ def plot_acceleration_map(result: AccelerationMaps, path) -> Path:
             battery_power_article_sign(result.maps["exp2"].predict(grid)) / 1e3,
             color="tab:red",
             lw=2,
-            label=f"exp2 map (test R² = {test['exp2']['r2']:.4f}, RMSE = {test['exp2']['rmse_w']:.0f} W)",
+            label=labels.get(
+                "exp2", f"exp2 map (test R² = {test['exp2']['r2']:.4f}, RMSE = {test['exp2']['rmse_w']:.0f} W)"
+            ),
         )
     ax.set_xlabel("mechanical power at the wheels (kW)")
     ax.set_ylabel("battery power, article sign (kW; < 0 discharging)")
@@ -1275,8 +1287,10 @@ _FIG_CAPTIONS = {
 }
 
 
-def plot_article_fit(af: ArticleFit, path, source: str = "synthetic") -> Path:
-    """One of Figures 11-14: the rows of the fit and the fitted curve, axes with units, numbered caption."""
+def plot_article_fit(af: ArticleFit, path, source: str = "synthetic", fit_label: str | None = None) -> Path:
+    """One of Figures 11-14: the rows of the fit and the fitted curve, axes with units, numbered caption.
+
+    ``fit_label`` replaces the legend entry of the fitted curve (a report passes the numbers of its table)."""
     plt = _plt()
     power = af.name != "regen_efficiency"
     scale = 1e3 if power else 1.0
@@ -1297,7 +1311,8 @@ def plot_article_fit(af: ArticleFit, path, source: str = "synthetic") -> Path:
         af.fit.predict(grid) / scale,
         color="tab:red",
         lw=2,
-        label=f"{af.fit.model} fit (R² = {af.fit.r2:.4f}, RMSE = {af.fit.rmse:.4g}{' W' if power else ''})",
+        label=fit_label
+        or f"{af.fit.model} fit (R² = {af.fit.r2:.4f}, RMSE = {af.fit.rmse:.4g}{' W' if power else ''})",
     )
     ax.set_xlabel(af.x_label)
     ax.set_ylabel(af.y_label)
@@ -1308,7 +1323,14 @@ def plot_article_fit(af: ArticleFit, path, source: str = "synthetic") -> Path:
     return _save_fig(fig, path)
 
 
-def plot_article_maps(maps: dict[str, ArticleFit], out_dir, source: str = "synthetic") -> list[Path]:
-    """Figures 12-14 (and 11 when present) of :func:`fit_article_maps`, as ``figure<N>_<name>.png``."""
+def plot_article_maps(
+    maps: dict[str, ArticleFit], out_dir, source: str = "synthetic", fit_labels: dict[str, str] | None = None
+) -> list[Path]:
+    """Figures 12-14 (and 11 when present) of :func:`fit_article_maps`, as ``figure<N>_<name>.png``;
+    ``fit_labels`` maps a fit's name to its legend entry (see :func:`plot_article_fit`)."""
     out_dir = Path(out_dir)
-    return [plot_article_fit(af, out_dir / f"figure{af.figure}_{source}_{af.name}.png", source) for af in maps.values()]
+    labels = fit_labels or {}
+    return [
+        plot_article_fit(af, out_dir / f"figure{af.figure}_{source}_{af.name}.png", source, labels.get(af.name))
+        for af in maps.values()
+    ]

@@ -11,7 +11,6 @@ report and ``results.json`` cannot disagree. Values quoted from the article come
 from __future__ import annotations
 
 import base64
-import html
 import json
 import math
 import time
@@ -23,6 +22,10 @@ from typing import Any
 from evenergy import article
 from evenergy._util.io import atomic_path
 from evenergy.version import __version__
+
+#: Figure 14 and Table 8: the regeneration efficiency P_batt / |P_mech| is fitted and drawn only where the
+#: mechanical braking power exceeds this (W); below it the auxiliary draw on the battery dominates the ratio.
+ETA_MIN_MECH_POWER_W = 5000.0
 
 QUICK_GRID = {
     "wind_mps": {"values": [0, 20, 40]},
@@ -196,18 +199,15 @@ def _dataset_section(spec, root: Path, quick: bool, results: dict) -> tuple[Sect
 
 def _cycle_energy_section(spec, root: Path, results: dict) -> Section:
     from evenergy.cycles import list_cycles
-    from evenergy.engine.plots import plot_consumption_bars
     from evenergy.engine.simulation import simulate
 
     sec = Section("energy", "Energy on the standard cycles, both engines")
-    rows, table = [], []
+    table, breakdown = [], {}
     for c in list_cycles():
-        b = simulate(spec, c, "backward").summary
+        rb = simulate(spec, c, "backward")
+        b = rb.summary
         f = simulate(spec, c, "forward").summary
-        rows += [
-            dict(cycle=c, engine="backward", consumption_wh_per_km=b["consumption_wh_per_km"]),
-            dict(cycle=c, engine="forward", consumption_wh_per_km=f["consumption_wh_per_km"]),
-        ]
+        breakdown[c] = energy_breakdown(rb.timeseries, b)
         table.append(
             [
                 c,
@@ -260,83 +260,205 @@ def _cycle_energy_section(spec, root: Path, results: dict) -> Section:
         ],
         table,
     )
-    fig = plot_consumption_bars(rows, root / "energy_cycles.png", f"{spec.name}: consumption at the battery per cycle")
-    sec.figure(fig, "Consumption at the battery on every standard cycle, backward and forward engines", root)
+    for r in results["cycle_energy"]:
+        r["breakdown_wh_per_km"] = breakdown[r["cycle"]]
+    fig = plot_energy_breakdown(breakdown, root / "energy_breakdown.png", spec.name)
+    sec.figure(
+        fig,
+        "Where the energy goes on each cycle (backward engine, Wh/km): above zero what is dissipated (drag, rolling, "
+        "net grade, motor and inverter, driveline, battery resistance, auxiliaries, friction brakes; their sum is the "
+        "battery's chemical energy), below zero what regeneration recovered and the battery took back",
+        root,
+    )
     return sec
+
+
+def plot_eta_dependence(df, path: Path, fade_full_kmh: float) -> tuple[Path, dict[str, float]]:
+    """What the synthetic regeneration efficiency depends on: eta = P_batt,recovered / |P_mech| of the
+    decelerating rows (|P_mech| above :data:`ETA_MIN_MECH_POWER_W`) against speed and braking power,
+    coloured by deceleration. Returns the figure and the share of eta's variance that speed and power
+    bins explain beside the share deceleration bins explain."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from evenergy._util.figures import save_figure
+    from evenergy.learn.maps import flagged
+    from evenergy.units import battery_power_article_sign
+
+    p_mech = df["p_mech_w"].to_numpy(float)
+    accel = df["accel_mps2"].to_numpy(float)
+    v = df["speed_mps"].to_numpy(float)
+    m = (df["mode"].astype(str).to_numpy() == "deceleration") & (p_mech < -ETA_MIN_MECH_POWER_W) & (accel < 0)
+    m &= ~flagged(df)
+    eta = battery_power_article_sign(df["p_batt_w"].to_numpy(float)[m]) / (-p_mech[m])
+    a, vk, pk = accel[m], v[m] * 3.6, -p_mech[m] / 1000.0
+
+    def explained(groups) -> float:
+        total = float(np.var(eta)) or 1.0
+        _, inv = np.unique(groups, return_inverse=True)
+        means = np.bincount(inv, eta) / np.bincount(inv)
+        return float(1.0 - np.var(eta - means[inv]) / total)
+
+    why = {
+        "n_rows": int(m.sum()),
+        "explained_by_deceleration": explained(np.round(a * 2) / 2),
+        "explained_by_speed_and_power": explained(np.round(vk / 10) * 1000 + np.round(pk / 5)),
+        "fade_full_kmh": float(fade_full_kmh),
+    }
+    rng = np.random.default_rng(0)
+    i = rng.permutation(eta.size)[:20_000]
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
+    for k, (x, label) in enumerate(((vk, "speed (km/h)"), (pk, "braking power at the wheels |P_mech| (kW)"))):
+        sc = ax[k].scatter(x[i], eta[i], c=a[i], s=3, cmap="viridis", rasterized=True)
+        ax[k].set_xlabel(label)
+        ax[k].grid(True, alpha=0.3)
+    ax[0].set_ylabel("regeneration efficiency eta (-)")
+    fig.colorbar(sc, ax=ax, label="deceleration (m/s²)")
+    fig.suptitle("What the synthetic regeneration efficiency depends on", fontsize=10)
+    return save_figure(fig, path), why
+
+
+#: the parts of :func:`energy_breakdown`, in the order they are stacked
+BREAKDOWN_PARTS = (
+    "aero",
+    "rolling",
+    "grade",
+    "motor_inverter",
+    "driveline",
+    "battery",
+    "aux",
+    "friction_brakes",
+    "regen_recovered",
+)
+
+
+def energy_breakdown(ts, summary: dict) -> dict[str, float]:
+    """Wh/km of each destination of the energy over a run (:data:`BREAKDOWN_PARTS`): the road loads from
+    the time series (force x speed, integrated), the losses and the recovered energy from the summary.
+    ``regen_recovered`` is negative (energy that came back); the other parts add up to the battery's
+    chemical energy over the run when the car ends at rest."""
+    import numpy as np
+
+    t = ts["time_s"].to_numpy(float)
+    dt = np.diff(t, append=t[-1])
+    v = ts["speed_mps"].to_numpy(float)
+    km = max(summary["distance_km"], 1e-9)
+
+    def wh_per_km(power_w) -> float:
+        return float(np.sum(power_w * dt) / 3600.0 / km)
+
+    kwh = 1000.0 / km
+    return {
+        "aero": wh_per_km(ts["f_aero_n"].to_numpy(float) * v),
+        "rolling": wh_per_km(ts["f_roll_n"].to_numpy(float) * v),
+        "grade": wh_per_km(ts["f_grade_n"].to_numpy(float) * v),
+        "motor_inverter": summary["loss_motor_kwh"] * kwh,
+        "driveline": summary["loss_driveline_kwh"] * kwh,
+        "battery": summary["loss_battery_kwh"] * kwh,
+        "aux": summary["aux_kwh"] * kwh,
+        "friction_brakes": summary["brake_friction_kwh"] * kwh,
+        "regen_recovered": -summary["regen_kwh"] * kwh,
+    }
+
+
+def plot_energy_breakdown(breakdown: dict[str, dict[str, float]], path: Path, vehicle: str) -> Path:
+    """Stacked bars per cycle of :func:`energy_breakdown` (Wh/km)."""
+    import matplotlib
+
+    from evenergy._util.figures import save_figure
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cycles = list(breakdown)
+    fig, ax = plt.subplots(figsize=(9, 4.8))
+    colors = [plt.get_cmap("tab10")(i) for i in range(10)]
+    pos = [0.0] * len(cycles)
+    for i, part in enumerate(BREAKDOWN_PARTS):
+        vals = [breakdown[c][part] for c in cycles]
+        if part == "regen_recovered":
+            ax.bar(cycles, vals, color="0.75", hatch="//", edgecolor="0.4", label="regeneration recovered")
+            continue
+        ax.bar(
+            cycles,
+            vals,
+            bottom=pos,
+            color=colors[i % 10],
+            label=part.replace("_", " / " if part == "motor_inverter" else " "),
+        )
+        pos = [p + max(v, 0.0) for p, v in zip(pos, vals)]
+    ax.axhline(0, color="k", lw=0.8)
+    ax.set_ylabel("Wh/km")
+    ax.set_title(f"{vehicle}: where the energy goes per cycle (backward engine)", fontsize=10)
+    ax.legend(fontsize=7, ncol=3, loc="upper left")
+    ax.grid(True, axis="y", alpha=0.3)
+    plt.setp(ax.get_xticklabels(), rotation=30, ha="right")
+    fig.tight_layout()
+    return save_figure(fig, path)
 
 
 # ---------------------------------------------------------------------------------------------------
 # rendering
 
 
+def _environment(autoescape: bool):
+    """The Jinja2 environment of the report templates (package data in ``evenergy/report/templates``).
+
+    Filters: ``cell`` prints a table value with :func:`fmt`; ``md`` renders a paragraph of Markdown to
+    HTML (markdown-it-py, CommonMark: inline code becomes ``<code>``) and ``md_inline`` a caption; the
+    test ``number_cell`` tells numbers (right-aligned) from text."""
+    import jinja2
+    from markdown_it import MarkdownIt
+    from markupsafe import Markup
+
+    md = MarkdownIt("commonmark", {"html": False})
+    env = jinja2.Environment(
+        loader=jinja2.PackageLoader("evenergy.report", "templates"),
+        autoescape=autoescape,
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+        trim_blocks=False,
+    )
+    env.filters["cell"] = fmt
+    env.filters["md"] = lambda text: Markup(md.render(str(text)))
+    env.filters["md_inline"] = lambda text: Markup(md.renderInline(str(text)))
+    env.tests["number_cell"] = lambda x: x is None or (isinstance(x, (int, float)) and not isinstance(x, bool))
+    return env
+
+
+def _context(title: str, sections: list[Section], results: dict) -> dict[str, Any]:
+    return {
+        "title": title,
+        "version": __version__,
+        "citation": article.CITATION,
+        "sections": sections,
+        "meta": results["meta"],
+    }
+
+
 def render_markdown(title: str, sections: list[Section], results: dict) -> str:
-    out = [f"# {title}", "", f"evenergy {__version__}; reproduction of {article.CITATION}.", ""]
-    for s in sections:
-        out += [f"## {s.title}", ""]
-        out += [t + "\n" for t in s.text]
-        for t in s.tables:
-            out.append(f"**{t['caption']}**")
-            out.append("")
-            out.append("| " + " | ".join(t["columns"]) + " |")
-            out.append("|" + "|".join("---" for _ in t["columns"]) + "|")
-            for r in t["rows"]:
-                out.append("| " + " | ".join(fmt(x).replace("|", "/") for x in r) + " |")
-            if t["note"]:
-                out += ["", t["note"]]
-            out.append("")
-        for f in s.figures:
-            out += [f"![{f['caption']}]({f['path']})", "", f"*{f['caption']}*", ""]
-    out += ["---", f"Run in {results['meta']['seconds']:.1f} s on {results['meta']['date']}."]
-    return "\n".join(out) + "\n"
-
-
-_CSS = """
-body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}
-table{border-collapse:collapse;margin:.5em 0 1.5em;font-size:.9em}
-td,th{border:1px solid #ccc;padding:.25em .6em;text-align:right}td:first-child,th:first-child{text-align:left}
-th{background:#f3f3f3}td.t{text-align:left}figure{margin:1em 0}img{max-width:100%;border:1px solid #eee}
-figcaption{font-style:italic;color:#555}caption{font-weight:bold;text-align:left;padding:.3em 0}
-"""
+    """``report.md`` from the template ``report.md.j2``: the sections' prose, tables and figures."""
+    return _environment(autoescape=False).get_template("report.md.j2").render(**_context(title, sections, results))
 
 
 def render_html(title: str, sections: list[Section], results: dict, root: Path) -> str:
-    e = html.escape
-    out = [
-        f"<!doctype html><html><head><meta charset='utf-8'><title>{e(title)}</title><style>{_CSS}</style></head><body>",
-        f"<h1>{e(title)}</h1><p>evenergy {e(__version__)}; reproduction of {e(article.CITATION)}.</p>",
+    """``report.html`` from the template ``report.html.j2``: self-contained (figures embedded as PNG data),
+    the prose rendered from Markdown."""
+    ctx = _context(title, sections, results)
+    ctx["sections"] = [
+        Section(
+            s.key,
+            s.title,
+            s.text,
+            s.tables,
+            [dict(f, data=base64.b64encode((root / f["path"]).read_bytes()).decode("ascii")) for f in s.figures],
+        )
+        for s in sections
     ]
-    for s in sections:
-        out.append(f"<section id='{e(s.key)}'><h2>{e(s.title)}</h2>")
-        out += [f"<p>{e(t)}</p>" for t in s.text]
-        for t in s.tables:
-            out.append(
-                f"<table><caption>{e(t['caption'])}</caption><tr>"
-                + "".join(f"<th>{e(c)}</th>" for c in t["columns"])
-                + "</tr>"
-            )
-            for r in t["rows"]:
-                out.append(
-                    "<tr>"
-                    + "".join(
-                        f"<td>{e(fmt(x))}</td>"
-                        if isinstance(x, (int, float)) or x is None
-                        else f"<td class='t'>{e(fmt(x))}</td>"
-                        for x in r
-                    )
-                    + "</tr>"
-                )
-            out.append("</table>")
-            if t["note"]:
-                out.append(f"<p>{e(t['note'])}</p>")
-        for f in s.figures:
-            data = base64.b64encode((root / f["path"]).read_bytes()).decode("ascii")
-            out.append(
-                f"<figure><img alt='{e(f['caption'])}' src='data:image/png;base64,{data}'>"
-                f"<figcaption>{e(f['caption'])}</figcaption></figure>"
-            )
-        out.append("</section>")
-    out.append(f"<hr><p>Run in {results['meta']['seconds']:.1f} s on {e(results['meta']['date'])}.</p></body></html>")
-    return "\n".join(out)
+    return _environment(autoescape=True).get_template("report.html.j2").render(**ctx)
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -552,7 +674,18 @@ def _maps_sections(dataset_path: Path, root: Path, results: dict) -> list[Sectio
         "losses vary with torque and speed, so a map of mechanical power alone (exp2) leaves that "
         "spread as error, while the learned map with the operating point removes it.",
     )
-    fig = plot_acceleration_map(am, root / "figure11_acceleration_map.png")
+    test = {r["model"]: r for r in am.rows if r["split"] == "test"}
+    labels = {}
+    if "gbm" in test:
+        labels["gbm"] = f"gradient-boosted map (test R² = {fmt(test['gbm']['r2'])})"
+    if "exp2" in test:
+        labels["exp2"] = f"exp2 map (test R² = {fmt(test['exp2']['r2'])}, RMSE = {fmt(test['exp2']['rmse_w'])} W)"
+    results.setdefault("figures", {})["figure11"] = {
+        "legend": list(labels.values()),
+        "table": "table_6",
+        "values": {k: {"r2": test[k]["r2"], "rmse_w": test[k]["rmse_w"]} for k in labels},
+    }
+    fig = plot_acceleration_map(am, root / "figure11_acceleration_map.png", labels=labels)
     sec6.figure(
         fig,
         "Figure 11: battery against mechanical power in acceleration mode (synthetic test rows) with the maps",
@@ -560,7 +693,7 @@ def _maps_sections(dataset_path: Path, root: Path, results: dict) -> list[Sectio
     )
     results["table_6"] = {"rows": am.rows, "fit_seconds": am.fit_seconds, "data": info}
 
-    fits = fit_article_maps(df, "synthetic")
+    fits = fit_article_maps(df, "synthetic", min_eta_power_w=ETA_MIN_MECH_POWER_W)
     sec7 = Section("table7", "Deceleration and regeneration efficiency (Sections 5.2.2-5.3, Tables 7-8, Figures 12-14)")
     sec7.text.append(
         "The article's functional forms fitted by trust-region least squares with 95 % bounds, battery power "
@@ -598,21 +731,65 @@ def _maps_sections(dataset_path: Path, root: Path, results: dict) -> list[Sectio
             "n_fit": af.n_fit,
             "coefficients": [r[:1] + r[4:] for r in rows[:-2]],
         }
-    for path in plot_article_maps({k: v for k, v in fits.items() if k != "acceleration"}, root):
-        num = path.stem.split("_")[0].replace("figure", "")
-        sec7.figure(
-            path,
-            f"Figure {num}: {path.stem.split('_', 2)[-1].replace('_', ' ')} (synthetic dataset) with its fit",
-            root,
+    # the legends print the numbers of the tables (all rows of each fit), formatted as the tables print them
+    fit_labels, figures = {}, results.setdefault("figures", {})
+    for name, r in res7.items():
+        unit = "" if name == "regen_efficiency" else " W"
+        fit_labels[name] = (
+            f"{r['fit']['model']} fit (R² = {fmt(r['all_rows']['r2'])}, RMSE = {fmt(r['all_rows']['rmse'])}{unit})"
         )
+        figures[f"figure{fits[name].figure}"] = {
+            "legend": [fit_labels[name]],
+            "table": f"tables_7_8.{name}",
+            "values": {"r2": r["all_rows"]["r2"], "rmse": r["all_rows"]["rmse"]},
+        }
+    for path in plot_article_maps({k: v for k, v in fits.items() if k != "acceleration"}, root, fit_labels=fit_labels):
+        num = path.stem.split("_")[0].replace("figure", "")
+        caption = f"Figure {num}: {path.stem.split('_', 2)[-1].replace('_', ' ')} (synthetic dataset) with its fit"
+        if num == "14":
+            caption += (
+                f"; only decelerating rows with |P_mech| > {ETA_MIN_MECH_POWER_W / 1000:g} kW, where the efficiency "
+                "P_batt / |P_mech| is defined (near zero mechanical power the auxiliary draw makes the ratio "
+                f"meaningless): {res7['regen_efficiency']['n_rows']} rows"
+            )
+        sec7.figure(path, caption, root)
     results["tables_7_8"] = res7
+    results["tables_7_8"]["regen_efficiency"]["min_mech_power_w"] = ETA_MIN_MECH_POWER_W
+    from evenergy.dataset.build import dataset_metadata
+
+    fade = dataset_metadata(dataset_path)["vehicle"]["regen_fade_full_kmh"]
+    fig, why = plot_eta_dependence(df, root / "figure14b_eta_dependence.png", fade)
+    results["tables_7_8"]["regen_efficiency"]["dependence"] = why
+    sec7.text.append(
+        "Why Table 8's R2 is low on the synthetic dataset: in this model the regeneration efficiency is not a "
+        "function of the deceleration alone. At the same deceleration it falls towards zero below "
+        f"{why['fade_full_kmh']:g} km/h (the regeneration fade of the vehicle file), is capped where the braking power "
+        "exceeds the motor's regeneration limit or the battery's charge limit (the friction brakes take the rest), "
+        "and is lowered at small braking powers by the auxiliary draw that the battery power also carries. The "
+        "figure below shows the efficiency against speed and against braking power: most of its spread is "
+        f"explained by those, not by the deceleration: bins of deceleration explain "
+        f"{fmt(100 * why['explained_by_deceleration'])} % of its variance, bins of speed and braking power "
+        f"{fmt(100 * why['explained_by_speed_and_power'])} %. The article's 0.9785 is on its own car's real logs; "
+        "with `reproduce --logs` the same eq. 17 is fitted on the logs given (real-world section)."
+    )
+    sec7.figure(
+        fig,
+        "Figure 14b: the synthetic regeneration efficiency against speed (left) and braking power (right), "
+        f"coloured by deceleration; rows with |P_mech| > {ETA_MIN_MECH_POWER_W / 1000:g} kW",
+        root,
+    )
     return [sec6, sec7]
 
 
 __all__ = [
+    "ETA_MIN_MECH_POWER_W",
     "QUICK_GRID",
     "Section",
     "fmt",
+    "BREAKDOWN_PARTS",
+    "energy_breakdown",
+    "plot_energy_breakdown",
+    "plot_eta_dependence",
     "render_markdown",
     "render_html",
     "STEPS",
