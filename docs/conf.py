@@ -22,6 +22,7 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
     "sphinx.ext.mathjax",
+    "sphinx-mathjax-offline",  # MathJax served from _static: the pages render equations without a network
     "sphinx.ext.viewcode",
     "numpydoc",
     "myst_parser",
