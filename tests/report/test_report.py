@@ -191,3 +191,19 @@ def test_report_renders_in_headless_chromium(quick_report, tmp_path):
         timeout=120,
     )
     assert shot.exists() and shot.stat().st_size > 50_000
+
+
+@pytest.mark.requires_shared_data
+def test_eq17_fits_on_real_logs_where_the_efficiency_is_defined(shared_data):
+    """With --logs the report fits the article's eq. 17 on the logs (the like-for-like Table 8 row): on
+    the TUM i3 trips there are regenerating samples above the power threshold, and the fitted
+    efficiency at a moderate deceleration is a physical one (between 0 and 1)."""
+    from evenergy.realworld.trips import load_trips
+    from evenergy.report.reproduction import _eta_on_logs
+    from evenergy.vehicle.spec import load_vehicle
+
+    files = sorted((shared_data / "bmw_i3_tum").glob("Trip*.csv"))[:2]
+    fit = _eta_on_logs(load_trips(files), load_vehicle("bmw-i3-60ah"))
+    assert fit is not None and fit.n >= 20
+    eta_at_1 = float(fit.predict([-1.0])[0])
+    assert 0.0 < eta_at_1 < 1.0

@@ -630,7 +630,57 @@ def _logs_sections(logs: list[str], spec, root: Path, results: dict) -> list[Sec
         ),
     )
     results["logs"] = {"vehicle": veh.name, "validation": d, "mode_fits": fit_res}
+    eta = _eta_on_logs(trips, veh)
+    if eta is not None:
+        q = article.TABLE_8
+        rows = [[k, q["coefficients"][k][0], v] for k, v in zip(eta.names, eta.values)]
+        rows += [["R2", q["r2"], eta.r2], ["RMSE", q["rmse"], eta.rmse]]
+        sec.table(
+            f"Table 8 like for like: eq. 17 fitted on the logs ({eta.n} decelerating 1 s samples, "
+            f"|P_mech| > {ETA_MIN_MECH_POWER_W / 1000:g} kW)",
+            ["coefficient", "article (own car's logs)", "these logs"],
+            rows,
+            note="Both rows are fits on real logs: the article's on its own car, these on the logs given.",
+        )
+        results["logs"]["table_8"] = {
+            "coefficients": dict(zip(eta.names, map(float, eta.values))),
+            "r2": eta.r2,
+            "rmse": eta.rmse,
+            "n": eta.n,
+            "min_mech_power_w": ETA_MIN_MECH_POWER_W,
+        }
     return [sec]
+
+
+def _eta_on_logs(trips, veh):
+    """Eq. 17 on real logs: eta = P_batt,recovered / |P_mech| (battery power net of the logged auxiliaries,
+    the article's sign) against the deceleration, on the regenerating 1 s samples with |P_mech| above
+    :data:`ETA_MIN_MECH_POWER_W`; None when fewer than 20 such samples exist."""
+    import numpy as np
+
+    from evenergy.errors import EvEnergyError
+    from evenergy.learn.fitting import fit_curve
+    from evenergy.realworld.trips import TripData, prepare_trip
+    from evenergy.realworld.validation import mechanical_power
+    from evenergy.units import battery_power_article_sign
+
+    xs, ys = [], []
+    for t in trips:
+        td = t if isinstance(t, TripData) else prepare_trip(t, veh)
+        pm, _ = mechanical_power(td, veh)
+        pb = td.p_batt_w - (td.p_aux_w if td.p_aux_w is not None else 0.0)
+        a = td.accel
+        sel = np.isin(td.mode, ("regen_braking", "regen_coasting")) & (pm < -ETA_MIN_MECH_POWER_W) & (a < 0)
+        sel &= np.isfinite(pm) & np.isfinite(pb)
+        xs.append(a[sel])
+        ys.append(battery_power_article_sign(pb[sel]) / (-pm[sel]))
+    x, y = np.concatenate(xs), np.concatenate(ys)
+    if x.size < 20:
+        return None
+    try:
+        return fit_curve(x, y, "exp2", names=["k7", "k8", "k9", "k10"])
+    except EvEnergyError:
+        return None
 
 
 _LOG_FIGURES = {
