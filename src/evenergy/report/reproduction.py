@@ -278,13 +278,9 @@ def plot_eta_dependence(df, path: Path, fade_full_kmh: float) -> tuple[Path, dic
     decelerating rows (|P_mech| above :data:`ETA_MIN_MECH_POWER_W`) against speed and braking power,
     coloured by deceleration. Returns the figure and the share of eta's variance that speed and power
     bins explain beside the share deceleration bins explain."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
 
-    from evenergy._util.figures import save_figure
+    from evenergy._util.figures import save_figure, subplots
     from evenergy.learn.maps import flagged
     from evenergy.units import battery_power_article_sign
 
@@ -310,7 +306,7 @@ def plot_eta_dependence(df, path: Path, fade_full_kmh: float) -> tuple[Path, dic
     }
     rng = np.random.default_rng(0)
     i = rng.permutation(eta.size)[:20_000]
-    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
+    fig, ax = subplots(1, 2, figsize=(11, 4.2), sharey=True)
     for k, (x, label) in enumerate(((vk, "speed (km/h)"), (pk, "braking power at the wheels |P_mech| (kW)"))):
         sc = ax[k].scatter(x[i], eta[i], c=a[i], s=3, cmap="viridis", rasterized=True)
         ax[k].set_xlabel(label)
@@ -368,14 +364,11 @@ def plot_energy_breakdown(breakdown: dict[str, dict[str, float]], path: Path, ve
     """Stacked bars per cycle of :func:`energy_breakdown` (Wh/km)."""
     import matplotlib
 
-    from evenergy._util.figures import save_figure
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from evenergy._util.figures import save_figure, subplots
 
     cycles = list(breakdown)
-    fig, ax = plt.subplots(figsize=(9, 4.8))
-    colors = [plt.get_cmap("tab10")(i) for i in range(10)]
+    fig, ax = subplots(figsize=(9, 4.8))
+    colors = [matplotlib.colormaps["tab10"](i) for i in range(10)]
     pos = [0.0] * len(cycles)
     for i, part in enumerate(BREAKDOWN_PARTS):
         vals = [breakdown[c][part] for c in cycles]
@@ -395,7 +388,9 @@ def plot_energy_breakdown(breakdown: dict[str, dict[str, float]], path: Path, ve
     ax.set_title(f"{vehicle}: where the energy goes per cycle (backward engine)", fontsize=10)
     ax.legend(fontsize=7, ncol=3, loc="upper left")
     ax.grid(True, axis="y", alpha=0.3)
-    plt.setp(ax.get_xticklabels(), rotation=30, ha="right")
+    for label in ax.get_xticklabels():
+        label.set_rotation(30)
+        label.set_horizontalalignment("right")
     fig.tight_layout()
     return save_figure(fig, path)
 
