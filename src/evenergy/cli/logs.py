@@ -72,6 +72,15 @@ def calibrate_cmd(
         None, "--drift-by", help="also calibrate each month (month) of the logs separately and print the drift"
     ),
     as_json: bool = typer.Option(False, "--json", help="print the calibration record as JSON"),
+    mech_source: str = typer.Option(
+        "speed", "--mech-source", help="speed|accelerometer|torque|auto: where the mechanical power comes from"
+    ),
+    column_map: Optional[str] = typer.Option(
+        None, "--map", help="column map target=source,... (e.g. time_s=Time,speed_kmh=Speed) or a TOML file"
+    ),
+    current_sign: Optional[str] = typer.Option(
+        None, "--current-sign", help="discharge-positive|discharge-negative: how the log counts current"
+    ),
 ) -> None:
     """Fit a vehicle file to logged trips (road load, mass, efficiency map, regeneration, auxiliaries).
 
@@ -80,7 +89,6 @@ def calibrate_cmd(
     """
     from evenergy.errors import FitError
     from evenergy.realworld.calibration import calibrate, drift_by_month, write_calibration
-    from evenergy.realworld.trips import load_trips
 
     if drift_by is not None and drift_by.strip().lower() != "month":
         raise FitError(f"--drift-by: expected 'month', found {drift_by!r}")
@@ -89,7 +97,8 @@ def calibrate_cmd(
         raise FitError(f"--out {out}: expected a .toml file, found '{out.suffix or 'no suffix'}'")
     if not out.parent.exists():
         raise FitError(f"--out {out}: folder {out.parent} does not exist")
-    frames = load_trips([Path(p) for p in logs])
+    _check_mech(mech_source)
+    frames = _read_frames(logs, column_map, current_sign)
     res = calibrate(
         frames,
         vehicle,
@@ -98,6 +107,7 @@ def calibrate_cmd(
         train=train or None,
         validate_on=validate_on or None,
         split=split,
+        mech_source=mech_source.strip().lower(),
     )
     drift_table = drift_by_month(frames, vehicle) if drift_by is not None else None
     write_calibration(res, out)
@@ -142,6 +152,15 @@ def validate_cmd(
     workers: Optional[int] = typer.Option(
         None, "--workers", help="one task per log on a local cluster of N worker processes"
     ),
+    mech_source: str = typer.Option(
+        "speed", "--mech-source", help="speed|accelerometer|torque|auto: where the mechanical power comes from"
+    ),
+    column_map: Optional[str] = typer.Option(
+        None, "--map", help="column map target=source,... (e.g. time_s=Time,speed_kmh=Speed) or a TOML file"
+    ),
+    current_sign: Optional[str] = typer.Option(
+        None, "--current-sign", help="discharge-positive|discharge-negative: how the log counts current"
+    ),
 ) -> None:
     """Re-simulate logged trips with a vehicle and compare with the measured battery power V*I.
 
@@ -149,21 +168,52 @@ def validate_cmd(
     """
     from evenergy.realworld.validation import validate, write_report
 
+    _check_mech(mech_source)
     target = _distributed_target(scheduler, workers)
-    if target is not None:
+    plain = column_map is None and current_sign is None and mech_source.strip().lower() == "speed"
+    if target is not None and plain:
         from evenergy.distributed import validate_distributed
 
         res = validate_distributed([Path(p) for p in logs], vehicle, client=target, lag_s=lag_s)
     else:
-        res = validate([Path(p) for p in logs], vehicle, lag_s=lag_s)
+        res = validate(
+            _read_frames(logs, column_map, current_sign), vehicle, lag_s=lag_s, mech_source=mech_source.strip().lower()
+        )
     if report is not None:
         write_report(res, vehicle, report)
     if as_json:
-        _print_json(res.to_dict())
+        d = res.to_dict()
+        o = res.overall
+        d["overall"]["trip_energy_median_abs_pct"] = o.get("trip_energy_median_abs_pct")
+        d["overall"]["trip_energy_max_abs_pct"] = o.get("trip_energy_max_abs_pct")
+        _print_json(d)
     else:
         typer.echo(res.table())
         if report is not None:
             typer.echo(f"report written to {Path(report) / 'report.md'}")
+
+
+def _check_mech(mech_source: str) -> None:
+    from evenergy.errors import FitError
+    from evenergy.realworld.trips import MECH_SOURCES
+
+    if mech_source.strip().lower() not in MECH_SOURCES:
+        raise FitError(f"--mech-source: expected one of {', '.join(MECH_SOURCES)}, found {mech_source!r}")
+
+
+def _read_frames(logs, column_map, current_sign):
+    """The trips of the given files: each log read with the column map and current sign, a multi-trip
+    table (the Parquet ``import`` writes) split by its ``trip`` column."""
+    from evenergy.realworld.logs import read_log
+    from evenergy.realworld.trips import load_trips, read_trip_table
+
+    frames = []
+    for p in logs:
+        multi = read_trip_table(p)
+        frames.extend(
+            multi if multi is not None else [read_log(Path(p), column_map=column_map, current_sign=current_sign)]
+        )
+    return load_trips(frames)
 
 
 __all__ = [

@@ -76,7 +76,11 @@ __all__ = [
     "drift_by_month",
     "fit_baseline",
     "fit_hvac",
+    "fit_hvac_from_battery",
     "model_battery_power",
+    "quality_warnings",
+    "signals_used",
+    "standstill_points",
     "split_trips",
     "write_calibration",
 ]
@@ -136,14 +140,21 @@ class _Stack:
     t_batt: np.ndarray  # trip-mean battery temperature per bin
     mode: np.ndarray
     trip_index: np.ndarray
+    p_shaft: np.ndarray  # logged motor torque x motor speed per bin (NaN where the torque is not used)
 
     @classmethod
-    def of(cls, trips: Sequence[TripData], spec) -> _Stack:
+    def of(cls, trips: Sequence[TripData], spec, mech_source: str = "speed") -> _Stack:
+        from evenergy.physics import driveline
         from evenergy.realworld.trips import trip_conditions
 
         parts: dict[str, list] = {k: [] for k in cls.__dataclass_fields__}
         for k, tr in enumerate(trips):
             n = tr.n
+            if mech_source == "torque" and tr.motor_torque_nm is not None:
+                w = driveline.motor_speed(tr.v_mean, spec.wheel_radius_m, spec.gear_ratio)
+                parts["p_shaft"].append(tr.motor_torque_nm * w)
+            else:
+                parts["p_shaft"].append(np.full(n, np.nan))
             cond = trip_conditions(tr, spec)
             parts["v"].append(tr.v_mean)
             parts["a"].append(tr.accel)
@@ -237,9 +248,49 @@ def _stack_power(spec, stack: _Stack, loss_map=None, temperature=None) -> np.nda
     aux, aux_c = _aux_of(spec, stack)
     rho = tm.rho(spec, stack.temp_c)
     crr = np.clip(tm.crr(spec, stack.temp_c), 0.0, 0.2)
+    a, g = stack.a, stack.g
+    tq = np.isfinite(stack.p_shaft)
+    if tq.any():
+        a, g = torque_inputs(spec, stack.v, stack.p_shaft, crr, rho, a, g)
     return model_battery_power(
-        spec, stack.v, stack.a, stack.g, aux, aux_c, stack.soc_cell, stack.t_batt, loss_map, crr=crr, rho=rho
+        spec, stack.v, a, g, aux, aux_c, stack.soc_cell, stack.t_batt, loss_map, crr=crr, rho=rho
     )
+
+
+def torque_inputs(spec, v, p_shaft, crr, rho, a, g) -> tuple[np.ndarray, np.ndarray]:
+    """Acceleration and grade inputs of the step chain that make it carry the logged shaft power.
+
+    Where ``p_shaft`` (motor torque x motor speed, W) is finite, the wheel power the driveline passes
+    (``p_shaft eta`` in traction, ``p_shaft / eta`` in regeneration) is turned into the wheel force
+    ``F = P / v``; the chain on a flat road with the acceleration ``(F - F_drag - F_roll) / (m k_rot)``
+    asks the motor for exactly that shaft power, so that what the fit sees is the motor, the
+    inverter, the auxiliaries and the battery, not the road load. Elsewhere ``a`` and ``g`` are kept.
+    """
+    from evenergy.physics import dynamics
+
+    v = np.asarray(v, float)
+    tq = np.isfinite(p_shaft) & (v > 0.05)
+    eta = spec.driveline_efficiency
+    ps = np.nan_to_num(p_shaft)
+    p_drive = np.where(ps >= 0.0, ps * eta, ps / eta)
+    f = p_drive / np.where(v > 0.05, v, 1.0)
+    road = dynamics.road_load_force(
+        v,
+        0.0,
+        0.0,
+        spec.mass_kg,
+        spec.cda_m2,
+        np.broadcast_to(crr, v.shape),
+        0.0,
+        np.broadcast_to(rho, v.shape),
+        spec.rotating_mass_factor,
+        spec.road_load_b_n_per_mps,
+    )
+    a_eff = (f - road) / (spec.mass_kg * spec.rotating_mass_factor)
+    still = np.isfinite(p_shaft) & ~tq
+    a_out = np.where(tq, a_eff, np.where(still, 0.0, a))
+    g_out = np.where(np.isfinite(p_shaft), 0.0, g)
+    return a_out, g_out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -362,6 +413,142 @@ def fit_hvac(trips: Sequence[TripData], base) -> dict[str, float]:
     }
 
 
+#: A trip contributes a standstill point to :func:`fit_hvac_from_battery` with at least this many
+#: standing 1 s bins [s].
+MIN_STANDSTILL_S = 30.0
+#: Speed below which a bin counts as standing [m/s].
+STANDSTILL_MPS = 0.1
+#: Spread of the points' distances to the comfort band that a slope needs to be identified [K].
+MIN_BRANCH_SPREAD_K = 3.0
+
+
+def standstill_points(trips: Sequence[TripData]) -> list[dict[str, Any]]:
+    """Per trip with enough standing time: mean ambient temperature and mean battery power at standstill.
+
+    A standing bin (both edge speeds below :data:`STANDSTILL_MPS`) draws nothing for traction (the
+    engine's chain gives 0 W at rest with no auxiliary load), so its battery power is the 12 V load
+    through the DC/DC converter plus the heater or A/C: the auxiliaries measured by the battery alone.
+    """
+    out = []
+    for tr in trips:
+        amb = tr.mean_of("ambient_temp_c")
+        if amb is None:
+            continue
+        still = (tr.speed_mps[1:] < STANDSTILL_MPS) & (tr.speed_mps[:-1] < STANDSTILL_MPS)
+        dur = float(np.sum(tr.dt_s[still]))
+        if dur < MIN_STANDSTILL_S:
+            continue
+        p = float(np.sum(tr.p_batt_w[still] * tr.dt_s[still]) / dur)
+        out.append({"trip": tr.name, "ambient_c": float(amb), "standstill_s": dur, "p_standstill_w": p})
+    return out
+
+
+def fit_hvac_from_battery(trips: Sequence[TripData], base) -> tuple[dict[str, float], dict[str, Any]]:
+    """Auxiliaries and HVAC from battery power alone, for logs without heater or A/C power.
+
+    Model (the engine's, :func:`evenergy.physics.auxiliary.hvac_power`): standing battery power
+    ``P(T) = P_base + k_h max(T_low - T, 0) + k_c max(T - T_high, 0)`` with ``P_base`` the 12 V load
+    through the DC/DC converter and 12 V battery (``aux_base_load_w / (eta_dcdc eta_lv)``), ``k_h`` the
+    heating slope (a resistive heater or, smaller, a heat pump: the vehicle prior says which), ``k_c``
+    the cooling slope, the comfort band ``[T_low, T_high]`` kept at the vehicle's. Fitted on one point
+    per trip (:func:`standstill_points`), weighted by the standing time.
+
+    A slope is identified only with points on its side of the band, distances to the band that spread
+    over :data:`MIN_BRANCH_SPREAD_K` (a point inside the band counts at distance 0) and a design matrix
+    of full rank with it (heating tried first; no more terms than points);
+    otherwise it stays at the prior and the report says so.
+    ``P_base`` is always set by the points (then at least one), so that an unidentified HVAC term can
+    not be absorbed by the 12 V load: the 12 V load is what the standing power leaves after the HVAC
+    (prior or fitted) at the trips' temperatures. Returns the vehicle fields and a report with
+    ``points``, ``identified`` per term, ``notes`` (the terms kept at their prior) and ``source``.
+    """
+    from scipy.optimize import least_squares
+
+    from evenergy.physics import auxiliary
+
+    pts = standstill_points(trips)
+    eta = base.aux_dcdc_efficiency * base.aux_lv_battery_efficiency
+    branch = "heat pump" if base.hvac_heating_w_per_k < 200.0 else "resistive heater"
+    report: dict[str, Any] = {
+        "points": pts,
+        "branch": branch,
+        "comfort_band_c": [base.hvac_comfort_low_c, base.hvac_comfort_high_c],
+        "identified": {"aux_base_load_w": False, "hvac_heating_w_per_k": False, "hvac_cooling_w_per_k": False},
+        "notes": [],
+        "source": "HVAC and 12 V load from standing battery power against ambient temperature",
+        "comment": "fitted on the standing battery power against ambient temperature (no heater/A/C signal)",
+    }
+    if not pts:
+        report["notes"].append(
+            f"no trip stands still for {MIN_STANDSTILL_S:g} s with an ambient temperature: 12 V load and HVAC "
+            "kept at the prior and left out of the power fit"
+        )
+        return {}, report
+    T = np.array([p["ambient_c"] for p in pts])
+    P = np.array([p["p_standstill_w"] for p in pts])
+    w = np.sqrt(np.array([p["standstill_s"] for p in pts]))
+    lo, hi = base.hvac_comfort_low_c, base.hvac_comfort_high_c
+    cold, warm = T[T < lo], T[T > hi]
+    # a term enters the fit where the points reach its side of the band and the design stays of full
+    # rank with it (the heating first: the larger term); otherwise it keeps its prior
+    h_col, c_col = np.maximum(lo - T, 0.0), np.maximum(T - hi, 0.0)
+    cols = [np.ones_like(T)]
+    fit_h = fit_c = False
+    for which, col, side in (("h", h_col, cold), ("c", c_col, warm)):
+        if side.size < 1 or float(np.ptp(col)) < MIN_BRANCH_SPREAD_K:
+            continue
+        trial = np.column_stack([*cols, col])
+        if np.linalg.matrix_rank(trial, tol=1e-6 * float(np.abs(trial).max())) == trial.shape[1] <= T.size:
+            cols.append(col)
+            if which == "h":
+                fit_h = True
+            else:
+                fit_c = True
+    kh0, kc0 = base.hvac_heating_w_per_k, base.hvac_cooling_w_per_k
+
+    def model(q, T=T):
+        p0, kh, kc = q
+        return p0 + auxiliary.hvac_power(T, lo, hi, kh, kc, base.hvac_max_heating_w, base.hvac_max_cooling_w)
+
+    def unpack(x):
+        it = iter(x)
+        p0 = next(it)
+        kh = next(it) if fit_h else kh0
+        kc = next(it) if fit_c else kc0
+        return p0, kh, kc
+
+    x0 = [max(float(np.median(P)), 1.0)] + ([kh0] if fit_h else []) + ([kc0] if fit_c else [])
+    ub = [20_000.0] + ([2000.0] if fit_h else []) + ([2000.0] if fit_c else [])
+    r = least_squares(
+        lambda x: (model(unpack(x)) - P) * w, x0, bounds=([0.0] * len(x0), ub), loss="soft_l1", f_scale=300.0
+    )
+    p0, kh, kc = unpack(r.x)
+    report["identified"] = {"aux_base_load_w": True, "hvac_heating_w_per_k": fit_h, "hvac_cooling_w_per_k": fit_c}
+    span = f"{T.min():.1f} to {T.max():.1f} C over {T.size} trip(s)"
+    report["temperature_span"] = span
+    if not fit_h:
+        report["notes"].append(
+            f"heating slope kept at the prior {kh0:g} W/K ({branch}): {cold.size} standing trip(s) below "
+            f"{lo:g} C ({span}) do not identify it"
+        )
+    if not fit_c:
+        report["notes"].append(
+            f"cooling slope kept at the prior {kc0:g} W/K: {warm.size} standing trip(s) above {hi:g} C ({span}) "
+            "do not identify it"
+        )
+    if p0 <= 1.0:
+        report["notes"].append(
+            f"12 V load driven to 0 W: the HVAC terms at the trips' temperatures ({span}) exceed the standing "
+            "battery power; the split between them is not identified"
+        )
+    report["residual_rms_w"] = float(np.sqrt(np.mean((model((p0, kh, kc)) - P) ** 2)))
+    return {
+        "aux_base_load_w": float(p0 * eta),
+        "hvac_heating_w_per_k": float(kh),
+        "hvac_cooling_w_per_k": float(kc),
+    }, report
+
+
 # ---------------------------------------------------------------------------------------------
 # baseline
 
@@ -438,6 +625,101 @@ def score_baseline(baseline: BaselineResult, trips: Sequence[TripData]) -> dict[
 # calibration
 
 
+#: Absolute correlation of two fitted parameters above which the pair is reported as not separable.
+CORRELATION_WARN = 0.95
+#: Validation trips below which the held-out scores are reported as too few to judge.
+MIN_VALIDATION_TRIPS = 3
+#: Widening of the prediction interval per quality warning: the held-out trip-energy residuals written
+#: to the sidecar (``trip_energy_error_pct``, what :func:`evenergy.predict.conditions.energy_interval`
+#: reads) are multiplied by ``1 + INTERVAL_WIDENING_PER_WARNING * n_warnings``.
+INTERVAL_WIDENING_PER_WARNING = 0.15
+#: Largest widening of the prediction interval by the warnings.
+INTERVAL_WIDENING_MAX = 2.5
+
+
+def quality_warnings(
+    parameters: dict[str, dict[str, Any]],
+    fit: dict[str, Any],
+    n_train: int,
+    n_validate: int,
+    dropped: dict[str, str] | None = None,
+    physics_median_pct: float | None = None,
+    baseline_median_pct: float | None = None,
+    hvac_notes: Sequence[str] = (),
+) -> list[dict[str, str]]:
+    """The quality gate of a calibration: one ``{"code", "parameter", "message"}`` per finding.
+
+    Codes: ``at_bound`` (a fitted value on its bound: the bound, not the logs, set it),
+    ``std_ge_value`` (a standard error at least the value's magnitude: not determined),
+    ``not_identified`` (the residuals do not depend on it), ``correlated`` (two parameters with
+    ``|r| >`` :data:`CORRELATION_WARN`: the logs fix a combination, not each), ``dropped`` (a parameter
+    left out of the fit, e.g. drag and rolling resistance of a coast-down vehicle), ``few_validation_trips``
+    (fewer than :data:`MIN_VALIDATION_TRIPS` held-out trips), ``single_trip`` (one trip in all),
+    ``baseline_better`` (the plain regression beats the physics on the held-out median trip-energy
+    error) and ``hvac_prior`` (HVAC terms the logs cannot identify, kept at the prior).
+    """
+    out: list[dict[str, str]] = []
+
+    def add(code, name, msg):
+        out.append({"code": code, "parameter": name, "message": msg})
+
+    for name, p in parameters.items():
+        v, sd = p.get("value"), p.get("std")
+        if not p.get("identified", True):
+            add("not_identified", name, f"{name}: not identified by the logs (kept at {v:.4g})")
+            continue
+        if p.get("at_bound"):
+            lo, hi = p["lower_bound"], p["upper_bound"]
+            side = "lower" if abs(v - lo) <= abs(v - hi) else "upper"
+            add(
+                "at_bound",
+                name,
+                f"{name} = {v:.4g} at its {side} bound [{lo:g}, {hi:g}]: the bound, not the logs, sets it",
+            )
+        if sd is not None and math.isfinite(sd) and v is not None and sd >= abs(v):
+            add("std_ge_value", name, f"{name} = {v:.4g} with a standard error {sd:.2g} >= |value|: not determined")
+    order = fit.get("parameter_order") or []
+    corr = fit.get("correlation")
+    if corr is not None and order:
+        c = np.asarray(corr, dtype=float)
+        for i in range(len(order)):
+            for j in range(i + 1, len(order)):
+                r = c[i, j]
+                if np.isfinite(r) and abs(r) > CORRELATION_WARN:
+                    add(
+                        "correlated",
+                        f"{order[i]},{order[j]}",
+                        f"{order[i]} and {order[j]} correlated (r = {r:+.3f}): the logs fix a combination, not each",
+                    )
+    for name, why in (dropped or {}).items():
+        add("dropped", name, f"{name}: not fitted ({why})")
+    n_all = n_train + n_validate
+    if n_all <= 1:
+        add("single_trip", "", "a single trip: the fit follows that trip's conditions and cannot be checked on another")
+    if n_validate < MIN_VALIDATION_TRIPS:
+        add(
+            "few_validation_trips",
+            "",
+            f"{n_validate} validation trip(s) (fewer than {MIN_VALIDATION_TRIPS}): the held-out scores do not judge the fit",
+        )
+    if (
+        physics_median_pct is not None
+        and baseline_median_pct is not None
+        and math.isfinite(physics_median_pct)
+        and math.isfinite(baseline_median_pct)
+        and baseline_median_pct < physics_median_pct
+    ):
+        add(
+            "baseline_better",
+            "",
+            f"the plain baseline beats the physics on held-out trip energy (median |error| "
+            f"{baseline_median_pct:.2f} % against {physics_median_pct:.2f} %)",
+        )
+    for note in hvac_notes:
+        add("hvac_prior", "hvac", note)
+    return out
+
+
 @dataclass
 class CalibrationResult:
     """A calibrated vehicle, the fit behind it and its validation on held-out trips."""
@@ -453,6 +735,28 @@ class CalibrationResult:
     provenance: dict[str, Any]
     hvac: dict[str, float] = field(default_factory=dict)
     temperature: Any = None  # evenergy.realworld.validation.TemperatureModel
+    warnings: list[dict[str, str]] = field(default_factory=list)
+    signals: list[str] = field(default_factory=list)
+    hvac_report: dict[str, Any] = field(default_factory=dict)
+    fixed: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def interval_widening(self) -> float:
+        """Factor on the held-out residuals that the warnings give the prediction interval."""
+        return min(1.0 + INTERVAL_WIDENING_PER_WARNING * len(self.warnings), INTERVAL_WIDENING_MAX)
+
+    def interval_residuals_pct(self) -> list[float] | None:
+        """Held-out trip-energy residuals ``100 (E_meas - E_pred) / E_pred`` (%), widened by the warnings
+        (:data:`INTERVAL_WIDENING_PER_WARNING`); None without validation trips."""
+        if self.validation is None:
+            return None
+        k = self.interval_widening
+        out = []
+        for t in self.validation.trips:
+            e_m, e_p = float(t["energy_measured_kwh"]), float(t["energy_predicted_kwh"])
+            if e_p > 0 and math.isfinite(e_m):
+                out.append(max(k * 100.0 * (e_m - e_p) / e_p, -95.0))
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         val = self.validation.to_dict() if self.validation is not None else None
@@ -479,6 +783,12 @@ class CalibrationResult:
             "validation": val,
             "baseline": _clean(self.baseline),
             "provenance": self.provenance,
+            "signals_used": list(self.signals),
+            "hvac_identification": _clean(self.hvac_report),
+            "warnings": list(self.warnings),
+            "fixed_parameters": dict(self.fixed),
+            "interval_widening": self.interval_widening,
+            "trip_energy_error_pct": _clean(self.interval_residuals_pct()) or [],
         }
 
     def table(self) -> str:
@@ -494,7 +804,9 @@ class CalibrationResult:
                 f"[{p['lower_bound']:g}, {p['upper_bound']:g}]{flag}"
             )
         for k, v in self.hvac.items():
-            lines.append(f"{k:<34}{'':>10}{v:>12.5g}  (HVAC fit on logged heater + A/C power)")
+            lines.append(
+                f"{k:<34}{'':>10}{v:>12.5g}  ({self.hvac_report.get('source', 'HVAC fit on logged heater + A/C power')})"
+            )
         f = self.fit
         lines.append(f"training fit: R2 {f['r2']:.4f}, RMSE {f['rmse_w']:.0f} W, R2 traction {f['r2_traction']:.4f}")
         if self.validation is not None:
@@ -510,6 +822,19 @@ class CalibrationResult:
                 f"baseline (road load + constant efficiencies) on the same trips: R2 {o['r2']:.4f}, "
                 f"R2 traction {o['r2_traction']:.4f}, trip energy error median {o['trip_energy_median_abs_pct']:.2f} %, "
                 f"max {o['trip_energy_max_abs_pct']:.2f} %"
+            )
+        if self.signals:
+            lines.append(f"signals used: {', '.join(self.signals)}")
+        for k, why in self.fixed.items():
+            lines.append(f"fixed: {k} ({why})")
+        for k, why in (self.provenance.get("excluded") or {}).items():
+            lines.append(f"left out: {k}: {why}")
+        for w in self.warnings:
+            lines.append(f"warning: {w['message']}")
+        if self.warnings:
+            lines.append(
+                f"{len(self.warnings)} warning(s): the prediction interval from this calibration is widened "
+                f"x{self.interval_widening:.2f}"
             )
         return "\n".join(lines)
 
@@ -528,12 +853,15 @@ class CalibrationResult:
             if k not in _NOT_SPEC
         }
         for k in self.hvac:
-            comments[k] = "calibrated on the logged heater + A/C power against ambient temperature"
+            comments[k] = self.hvac_report.get(
+                "comment", "calibrated on the logged heater + A/C power against ambient temperature"
+            )
         prov = self.provenance
         head = [
             f"# Calibrated by evenergy {prov['evenergy_version']} on {prov['date']} from the base vehicle "
             f"'{self.base_vehicle}'.",
             f"# Method: {prov['method']}",
+            f"# Signals used: {', '.join(self.signals) or 'speed, battery power'}",
             f"# Training trips ({len(self.train_trips)}): {', '.join(self.train_trips)}",
             f"# Validation trips ({len(self.validate_trips)}): {', '.join(self.validate_trips) or 'none'}",
             "# Files:",
@@ -553,6 +881,8 @@ class CalibrationResult:
                 f"{self.vehicle.air_density_kg_m3:g} kg/m^3 at 20 C; Crr(T) = Crr (1 + "
                 f"{tm.crr_temp_coeff_per_k:.4g} (20 - T))."
             )
+        for w in self.warnings:
+            head.append(f"# Warning: {w['message']}")
         head.append(
             "# Uncertainties: standard errors from the Jacobian, inflated for the autocorrelation of "
             "the 1 Hz residuals; the full record is in the sidecar .calibration.json."
@@ -601,18 +931,96 @@ def _apply(base, names, values, rescale_pack=False):
     return base.replace(rescale_pack=rescale_pack, **changes)
 
 
-def _prepare(logs, spec, lag_s=None) -> list[TripData]:
+def _prepare(logs, spec, lag_s=None, mech_source: str = "speed", excluded=None) -> list[TripData]:
+    """Prepared trips of ``logs``: charging sessions cut out and repeated drives left out
+    (:func:`evenergy.realworld.trips.drives`, what is left out goes to ``excluded``)."""
+    from evenergy.realworld.trips import drives
+
     if isinstance(logs, list) and logs and all(isinstance(x, TripData) for x in logs):
         return list(logs)
-    return [prepare_trip(df, spec, lag_s) for df in load_trips(logs)]
+    frames, ex = drives(load_trips(logs))
+    if excluded is not None:
+        excluded.update(ex)
+    if not frames:
+        raise FitError(f"calibration: expected at least one drive in the logs, found none ({'; '.join(ex.values())})")
+    return [prepare_trip(df, spec, lag_s, mech_source=mech_source) for df in frames]
+
+
+#: Parameters a calibration on the logged motor torque leaves out: the torque carries the road load
+#: and the braking split, so the logs say nothing about them.
+TORQUE_FIXED = (
+    "driveline_efficiency",
+    "drag_coefficient",
+    "rolling_resistance_coefficient",
+    "crr_temp_coeff_per_k",
+    "payload_kg",
+    "rotating_mass_factor",
+    "motor_max_regen_power_kw",
+    "regen_fade_start_kmh",
+    "regen_fade_full_kmh",
+)
+
+
+def torque_vehicle(spec):
+    """The vehicle as the torque path runs it: regeneration limited by the motor envelope and the
+    battery only (the logged torque is what the motor regenerated, the friction brakes' share is not
+    in it), so that the chain does not cut a logged regenerative torque again."""
+    return spec.replace(
+        rescale_pack=False,
+        motor_max_regen_power_kw=float(spec.motor_max_power_kw),
+        motor_max_regen_torque_nm=float(spec.motor_max_torque_nm),
+        regen_fade_start_kmh=0.0,
+        regen_fade_full_kmh=1.0,
+    )
+
+
+def validate_chain(trips: Sequence[TripData], spec, temperature=None, mech_source: str = "torque") -> ValidationResult:
+    """Validation of ``spec`` on ``trips`` by the engine's compiled step chain over the bins (the path
+    of the logged torque, which the engine's speed trace cannot carry); the metrics of
+    :func:`evenergy.realworld.validation.validate`."""
+    from evenergy.realworld.validation import overall_metrics
+
+    rows, frames = [], {}
+    for tr in trips:
+        st = _Stack.of([tr], spec, mech_source)
+        p = _stack_power(spec, st, None, temperature)
+        m = power_metrics(tr.p_batt_w, p, tr.dt_s, tr.mode)
+        rows.append(
+            {
+                "trip": tr.name,
+                **m,
+                "lag_s": tr.lag_s,
+                "distance_km": tr.distance_km,
+                "notes": list(tr.notes),
+                "source_file": tr.source_file,
+            }
+        )
+        frames[tr.name] = pd.DataFrame(
+            {
+                "time_s": tr.time_s[:-1],
+                "dt_s": tr.dt_s,
+                "p_batt_w": p,
+                "p_batt_measured_w": tr.p_batt_w,
+                "mode": tr.mode,
+            }
+        )
+    overall = overall_metrics(frames.values(), rows)
+    return ValidationResult(
+        spec.name, overall, rows, frames, {t.name: t for t in trips}, sorted({n for t in trips for n in t.notes})
+    )
 
 
 def _fit_parameters(
-    base, trips: Sequence[TripData], names: Sequence[str], max_nfev: int = 200, air_density_from_temp: bool = True
+    base,
+    trips: Sequence[TripData],
+    names: Sequence[str],
+    max_nfev: int = 200,
+    air_density_from_temp: bool = True,
+    mech_source: str = "speed",
 ):
     from scipy.optimize import least_squares
 
-    stack = _Stack.of(trips, base)
+    stack = _Stack.of(trips, base, mech_source)
     sw = np.sqrt(stack.dt)
     lb, ub = _bounds_for(base, names)
     x0_phys = np.array(
@@ -745,6 +1153,7 @@ def calibrate(
     name: str | None = None,
     max_nfev: int = 200,
     air_density_from_temp: bool = True,
+    mech_source: str = "speed",
 ) -> CalibrationResult:
     """Calibrate ``base_vehicle`` to ``logs`` by robust least squares on the battery power (module docstring).
 
@@ -778,6 +1187,11 @@ def calibrate(
     air_density_from_temp : bool
         Let the air density follow each trip's ambient temperature
         (:class:`evenergy.realworld.validation.TemperatureModel`).
+    mech_source : str
+        Mechanical power from ``speed`` (and the elevation's grade), the ``accelerometer`` (grade fused
+        from elevation, accelerometer and speed), the logged motor ``torque`` (the road load and the
+        braking split then leave the fit, :data:`TORQUE_FIXED`), or ``auto`` (torque, else
+        accelerometer, else speed, by what the logs carry).
 
     Returns
     -------
@@ -811,28 +1225,76 @@ def calibrate(
 
     base = load_vehicle(base_vehicle)
     names = list(parameters) if parameters is not None else [p.name for p in PARAMETERS]
+    dropped: dict[str, str] = {}
+    fixed_by_source: dict[str, str] = {}
     if base.frontal_area_m2 is None and "drag_coefficient" in names:
         names.remove("drag_coefficient")
+        dropped["drag_coefficient"] = (
+            "the vehicle gives coast-down coefficients, no frontal area: drag not identifiable"
+        )
     if base.rolling_resistance_coefficient is None and "rolling_resistance_coefficient" in names:
         names.remove("rolling_resistance_coefficient")
+        dropped["rolling_resistance_coefficient"] = (
+            "the vehicle gives coast-down coefficients, no rolling-resistance coefficient: not identifiable"
+        )
     if base.motor_efficiency_map_file:
-        names = [n for n in names if not n.startswith("motor_loss_") and n != "motor_peak_efficiency"]
-    trips = _prepare(logs, base, lag_s)
+        for n in [n for n in names if n.startswith("motor_loss_") or n == "motor_peak_efficiency"]:
+            names.remove(n)
+            dropped[n] = f"the vehicle's motor map comes from {base.motor_efficiency_map_file}"
+    from evenergy.realworld.trips import resolve_mech_source
+
+    excluded: dict[str, str] = {}
+    trips = _prepare(logs, base, lag_s, mech_source, excluded)
+    mechs = {
+        resolve_mech_source(mech_source, t.motor_torque_nm is not None, t.accel_logged_mps2 is not None, t.name)
+        for t in trips
+    }
+    mech = "torque" if mechs == {"torque"} else "accelerometer" if "accelerometer" in mechs else "speed"
+    if mech == "torque":
+        base = torque_vehicle(base)
+        for n in TORQUE_FIXED:
+            if n in names:
+                names.remove(n)
+                fixed_by_source[n] = "the logged motor torque carries the road load, driveline and braking split"
     by_name = {t.name: t for t in trips}
     tr_names, va_names = split_trips(list(by_name), holdout_fraction, seed, train, validate_on, split)
     train_trips = [by_name[n] for n in tr_names]
     val_trips = [by_name[n] for n in va_names]
     # HVAC first (an input of the power fit only where a trip lacks logged auxiliaries)
-    hv = fit_hvac(train_trips, base) if fit_hvac_from_logs else {}
+    hv: dict[str, float] = {}
+    hvac_report: dict[str, Any] = {}
+    logged = [t for t in train_trips if t.p_aux_w is not None]
+    if fit_hvac_from_logs and logged:
+        hv = fit_hvac(train_trips, base)
+        hvac_report = {
+            "source": "HVAC fit on logged heater + A/C power",
+            "comment": "calibrated on the logged heater + A/C power against ambient temperature",
+            "notes": []
+            if hv or len(logged) == len(train_trips)
+            else [
+                f"{len(train_trips) - len(logged)} training trip(s) without heater/A/C power and fewer than 3 "
+                "with it: HVAC kept at the prior for them"
+            ],
+        }
+    elif fit_hvac_from_logs:
+        hv, hvac_report = fit_hvac_from_battery(train_trips, base)
+        # the standing power sets the 12 V load (after the HVAC): not a free parameter of the power fit
+        if "aux_base_load_w" in names and hvac_report["identified"].get("aux_base_load_w"):
+            names.remove("aux_base_load_w")
     base_fit = base.replace(rescale_pack=False, **hv) if hv else base
     spec, params, fit, tmod = _fit_parameters(
-        base_fit, train_trips, names, max_nfev=max_nfev, air_density_from_temp=air_density_from_temp
+        base_fit, train_trips, names, max_nfev=max_nfev, air_density_from_temp=air_density_from_temp, mech_source=mech
     )
     new_name = name or f"{base.name}-calibrated"
     spec = spec.replace(
         rescale_pack=False, name=new_name, description=f"{base.name} calibrated on {len(tr_names)} logged trip(s)"
     )
-    validation = validate(val_trips, spec, temperature=tmod) if val_trips else None
+    if not val_trips:
+        validation = None
+    elif mech == "torque":
+        validation = validate_chain(val_trips, spec, tmod, mech)
+    else:
+        validation = validate(val_trips, spec, temperature=tmod)
     baseline = None
     if run_baseline:
         b = fit_baseline(train_trips, base)
@@ -842,6 +1304,23 @@ def calibrate(
             "validation": score_baseline(b, val_trips)["overall"] if val_trips else None,
             "validation_trips": score_baseline(b, val_trips)["trips"] if val_trips else None,
         }
+    signals = signals_used(train_trips, mech)
+    phys_med = validation.overall["trip_energy_median_abs_pct"] if validation is not None else None
+    base_med = (
+        baseline["validation"]["trip_energy_median_abs_pct"]
+        if baseline is not None and baseline.get("validation") is not None
+        else None
+    )
+    warnings = quality_warnings(
+        params,
+        fit,
+        len(tr_names),
+        len(va_names),
+        dropped,
+        phys_med,
+        base_med,
+        hvac_report.get("notes", []),
+    )
     provenance = {
         "date": _dt.datetime.now().astimezone().isoformat(timespec="seconds"),
         "evenergy_version": __version__,
@@ -852,13 +1331,50 @@ def calibrate(
         "method": (
             "robust least squares (scipy.optimize.least_squares, trf, soft_l1, f_scale "
             f"{F_SCALE_W:g} W) on 1 s battery power V*I of the training trips, split by trip; inputs: "
-            "speed, grade from elevation, ambient and battery temperature, logged heater + A/C power"
+            + ", ".join(signals)
         ),
         "start_datetimes": {t.name: t.start_datetime for t in trips},
+        "mech_source": mech,
+        "grade_source": sorted({t.grade_source for t in trips}),
+        "excluded": excluded,
     }
     return CalibrationResult(
-        spec, base.name, params, tr_names, va_names, fit, validation, baseline, provenance, hv, temperature=tmod
+        spec,
+        base.name,
+        params,
+        tr_names,
+        va_names,
+        fit,
+        validation,
+        baseline,
+        provenance,
+        hv,
+        temperature=tmod,
+        warnings=warnings,
+        signals=signals,
+        hvac_report=hvac_report,
+        fixed=fixed_by_source,
     )
+
+
+def signals_used(trips: Sequence[TripData], mech_source: str = "speed") -> list[str]:
+    """The logged signals a calibration on ``trips`` used (only those at least one trip carries)."""
+    out = ["speed", "battery voltage x current"]
+    if any(not t.flat for t in trips):
+        out.append("elevation (grade)")
+    if mech_source == "accelerometer":
+        out.append("longitudinal accelerometer")
+    if mech_source == "torque":
+        out.append("motor torque")
+    if any(t.ambient_temp_c is not None for t in trips):
+        out.append("ambient temperature")
+    if any(t.batt_temp_c is not None for t in trips):
+        out.append("battery temperature")
+    if any(t.soc_cell0 is not None for t in trips):
+        out.append("initial SOC")
+    if any(t.p_aux_w is not None for t in trips):
+        out.append("logged heater + A/C power")
+    return out
 
 
 def write_calibration(result: CalibrationResult, path) -> tuple[Path, Path]:

@@ -34,13 +34,22 @@ from evenergy.errors import LogFormatError
 from evenergy.units import J_PER_KWH
 
 __all__ = [
+    "MECH_SOURCES",
     "TemperatureModel",
     "TripData",
+    "CHARGE_MIN_S",
+    "CHARGE_POWER_W",
+    "charging_runs",
     "check_log",
+    "drives",
+    "duplicate_trips",
     "estimate_lag",
     "load_trips",
     "prepare_trip",
+    "read_trip_table",
+    "resolve_mech_source",
     "smooth_speed",
+    "split_charging",
     "trip_conditions",
     "trip_vehicle",
 ]
@@ -88,6 +97,8 @@ class TripData:
     flat: bool
     notes: list[str] = field(default_factory=list)
     motor_torque_nm: np.ndarray | None = None
+    accel_logged_mps2: np.ndarray | None = None
+    grade_source: str = "elevation"
 
     @property
     def n(self) -> int:
@@ -159,6 +170,14 @@ def check_log(df: pd.DataFrame) -> None:
     v = np.nan_to_num(df["speed_mps"].to_numpy(dtype=float))
     if np.trapezoid(v, t) < 100.0:
         raise LogFormatError(f"{where}: expected a trip that moves at least 100 m, found {np.trapezoid(v, t):.0f} m")
+    pe = np.nan_to_num(p)
+    e_out = float(np.trapezoid(np.maximum(pe, 0.0), t))
+    e_in = float(np.trapezoid(np.maximum(-pe, 0.0), t))
+    if e_in > e_out:
+        raise LogFormatError(
+            f"{where}: regeneration {e_in / J_PER_KWH:.3f} kWh exceeds traction {e_out / J_PER_KWH:.3f} kWh: the "
+            "battery current's sign looks inverted; give --current-sign discharge-positive or discharge-negative"
+        )
 
 
 def load_trips(logs) -> list[pd.DataFrame]:
@@ -176,9 +195,25 @@ def load_trips(logs) -> list[pd.DataFrame]:
     out = []
     seen: dict[str, int] = {}
     for item in logs:
+        if isinstance(item, (str, Path)):
+            multi = read_trip_table(item)
+            if multi is not None:
+                out.extend(_unique(multi, seen))
+                continue
         df = read_log(item) if isinstance(item, (str, Path)) else item
         if not isinstance(df, pd.DataFrame):
             raise LogFormatError(f"expected a log file or a DataFrame, found {type(item).__name__}")
+        if "trip" in df.columns:  # a multi-trip table (the Parquet evenergy import writes): one trip each
+            from evenergy.realworld.logs.derive import split_trips
+
+            src = df.attrs.get("source_file")
+            parts = split_trips(df)
+            for g in parts:
+                g.attrs.setdefault("source_file", f"{src}[{g.attrs['trip']}]" if src else g.attrs["trip"])
+                if "source_file" in g.columns:
+                    g.drop(columns="source_file", inplace=True)
+            out.extend(_unique(parts, seen))
+            continue
         name = _trip_name(df)
         if name in seen:
             seen[name] += 1
@@ -189,6 +224,179 @@ def load_trips(logs) -> list[pd.DataFrame]:
         out.append(df)
     if not out:
         raise LogFormatError("expected at least one log, found none")
+    return out
+
+
+#: A charging session: the car standing (speed below 0.5 m/s) while the battery takes in more than
+#: this power [W] ...
+CHARGE_POWER_W = 1000.0
+#: ... for at least this long [s] (a regenerating stop lasts seconds, a charging stop minutes).
+CHARGE_MIN_S = 120.0
+
+
+def charging_runs(df: pd.DataFrame) -> list[tuple[int, int]]:
+    """Sample index ranges ``[i0, i1)`` of the charging sessions in a log (:data:`CHARGE_POWER_W`,
+    :data:`CHARGE_MIN_S`); short interruptions of up to 30 s inside a session are bridged."""
+    if "p_batt_w" not in df.columns or "speed_mps" not in df.columns or "time_s" not in df.columns:
+        return []
+    t = df["time_s"].to_numpy(dtype=float)
+    v = np.nan_to_num(df["speed_mps"].to_numpy(dtype=float))
+    p = df["p_batt_w"].to_numpy(dtype=float)
+    p = pd.Series(p).interpolate(limit_direction="both").to_numpy()
+    on = (v < 0.5) & (p < -CHARGE_POWER_W)
+    runs, i, n = [], 0, on.size
+    while i < n:
+        if not on[i]:
+            i += 1
+            continue
+        j = i
+        last = i
+        while j < n and (on[j] or t[j] - t[last] <= 30.0) and v[j] < 0.5:
+            if on[j]:
+                last = j
+            j += 1
+        if t[last] - t[i] >= CHARGE_MIN_S:
+            runs.append((i, last + 1))
+        i = last + 1
+    return runs
+
+
+def split_charging(df: pd.DataFrame) -> tuple[list[pd.DataFrame], list[dict[str, Any]]]:
+    """A log cut at its charging sessions: the drives (parts that move at least 100 m; named
+    ``<trip>/drive<k>`` when there are several) and one record per session (``trip``, ``start_s``,
+    ``duration_s``, ``energy_kwh`` taken in, negative)."""
+    runs = charging_runs(df)
+    if not runs:
+        return [df], []
+    name = _trip_name(df)
+    t = df["time_s"].to_numpy(dtype=float)
+    p = pd.Series(df["p_batt_w"].to_numpy(dtype=float)).interpolate(limit_direction="both").to_numpy()
+    sessions = []
+    for i0, i1 in runs:
+        e = float(np.trapezoid(p[i0:i1], t[i0:i1]) / J_PER_KWH)
+        sessions.append(
+            {"trip": name, "start_s": float(t[i0]), "duration_s": float(t[i1 - 1] - t[i0]), "energy_kwh": e}
+        )
+    cuts = [0] + [k for r in runs for k in r] + [len(df)]
+    parts = []
+    for a, b in zip(cuts[0::2], cuts[1::2]):
+        g = df.iloc[a:b]
+        if len(g) < 3:
+            continue
+        v = np.nan_to_num(g["speed_mps"].to_numpy(dtype=float))
+        tg = g["time_s"].to_numpy(dtype=float)
+        if np.trapezoid(v, tg) >= 100.0:
+            parts.append(g.reset_index(drop=True))
+    for k, g in enumerate(parts, 1):
+        g.attrs = dict(df.attrs, trip=name if len(parts) == 1 else f"{name}/drive{k}")
+    return parts, sessions
+
+
+def drives(frames: list[pd.DataFrame]) -> tuple[list[pd.DataFrame], dict[str, str]]:
+    """The drives of ``frames``: charging sessions cut out (:func:`split_charging`) and repeated drives
+    left out (:func:`duplicate_trips`); returns the drives and ``{name: why}`` for what was left out."""
+    out, excluded = [], {}
+    for df in frames:
+        parts, sessions = split_charging(df)
+        for ss in sessions:
+            excluded[f"{ss['trip']}@{ss['start_s']:.0f}s"] = (
+                f"charging session of {ss['duration_s'] / 60:.0f} min ({ss['energy_kwh']:+.2f} kWh), not a trip"
+            )
+        out.extend(parts)
+    dup = duplicate_trips(out)
+    for name, kept in dup.items():
+        excluded[name] = f"repeats the drive {kept} (overlapping time span or identical trace)"
+    return [d for d in out if _trip_name(d) not in dup], excluded
+
+
+def duplicate_trips(frames: list[pd.DataFrame]) -> dict[str, str]:
+    """Trips that repeat another: ``{name: name of the trip kept}``.
+
+    Two logs are the same drive when their time spans overlap by more than half of the shorter
+    (from each log's ``start_datetime`` and duration; the e-208 Car Scanner collection holds
+    ``*_100kmh-test`` files cut out of the matching ``*_za-pb-reference-04`` ones), or, without dates,
+    when their speed and battery-power traces are identical. The longer one is kept.
+    """
+    info = []
+    for df in frames:
+        t = df["time_s"].to_numpy(dtype=float) if "time_s" in df.columns else np.zeros(1)
+        dur = float(t[-1] - t[0]) if t.size else 0.0
+        start = df.attrs.get("start_datetime")
+        t0 = None
+        if start:
+            try:
+                t0 = pd.Timestamp(str(start)).tz_localize(None).timestamp()
+            except (ValueError, TypeError):
+                t0 = None
+        v = df["speed_mps"].to_numpy(dtype=float) if "speed_mps" in df.columns else np.zeros(0)
+        p = df["p_batt_w"].to_numpy(dtype=float) if "p_batt_w" in df.columns else np.zeros(0)
+        key = (v.size, round(float(np.nansum(v)), 3), round(float(np.nansum(p)), 0))
+        info.append((_trip_name(df), t0, dur, key))
+    out: dict[str, str] = {}
+    order = sorted(range(len(info)), key=lambda i: -info[i][2])  # longest first: the one kept
+    for a_pos, i in enumerate(order):
+        ni, ti, di, ki = info[i]
+        if ni in out:
+            continue
+        for j in order[a_pos + 1 :]:
+            nj, tj, dj, kj = info[j]
+            if nj in out:
+                continue
+            same = ki == kj and ki[0] > 0
+            if ti is not None and tj is not None:
+                overlap = min(ti + di, tj + dj) - max(ti, tj)
+                same = same or overlap > 0.5 * min(di, dj) > 0
+            if same:
+                out[nj] = ni
+    return out
+
+
+def read_trip_table(path) -> list[pd.DataFrame] | None:
+    """The trips of a multi-trip Parquet table as ``evenergy import`` writes it (normalized columns, a
+    ``trip`` column), one DataFrame each with its ``trip`` and ``source_file`` in ``attrs``; None for
+    any other file (read it with :func:`evenergy.realworld.logs.read_log`)."""
+    path = Path(path)
+    if path.suffix.lower() != ".parquet" or not path.is_file():
+        return None
+    try:
+        import pyarrow.parquet as pq
+
+        names = pq.read_schema(path).names
+    except Exception:  # not a readable Parquet file: read_log says why
+        return None
+    if "trip" not in names:
+        return None
+    try:
+        table = pd.read_parquet(path)
+    except (OSError, ValueError) as exc:
+        raise LogFormatError(f"{path}: expected a readable Parquet table, {exc}") from None
+    out = []
+    for name, g in table.groupby("trip", sort=False):
+        src = str(g["source_file"].iloc[0]) if "source_file" in g.columns else f"{path}[{name}]"
+        g = g.drop(columns=[c for c in ("trip", "source_file") if c in g.columns]).reset_index(drop=True)
+        for c in g.columns:
+            if c != "mode" and not pd.api.types.is_numeric_dtype(g[c]):
+                g = g.drop(columns=c)
+        t = g["time_s"].to_numpy(dtype=float) if "time_s" in g.columns else np.zeros(0)
+        if t.size and np.any(np.diff(t) < 0):
+            raise LogFormatError(f"{path}, trip '{name}': time must not decrease within a trip")
+        g.attrs = {"trip": str(name), "source_file": src, "format": "evenergy-import"}
+        out.append(g)
+    if not out:
+        raise LogFormatError(f"{path}: expected at least one trip in the 'trip' column, found none")
+    return out
+
+
+def _unique(frames: list[pd.DataFrame], seen: dict[str, int]) -> list[pd.DataFrame]:
+    out = []
+    for df in frames:
+        name = _trip_name(df)
+        if name in seen:
+            seen[name] += 1
+            df.attrs = dict(df.attrs, trip=f"{name}#{seen[name]}")
+        else:
+            seen[name] = 1
+        out.append(df)
     return out
 
 
@@ -285,12 +493,16 @@ def prepare_trip(
     window_m: float = 200.0,
     max_lag_s: float = MAX_LAG_S,
     speed_smooth_s: float = SPEED_SMOOTH_S,
+    mech_source: str = "speed",
 ) -> TripData:
     """A normalized log -> :class:`TripData` on 1 s bins (module docstring: time base, alignment).
 
     ``lag_s`` None estimates the lag with :func:`estimate_lag`; give a number to impose one (0 for none).
     ``speed_smooth_s``: centred running mean of the speed before it is read at the bin edges, on logs
     sampled at least three times per window (module docstring: speed smoothing); 0 for none.
+    ``mech_source`` (:data:`MECH_SOURCES`): ``"accelerometer"`` (or ``"auto"`` on a log with a longitudinal
+    accelerometer) fuses the grade from elevation, accelerometer and speed
+    (:func:`evenergy.realworld.grade.fuse_grade`); otherwise the grade is the elevation's slope.
     """
     from evenergy.realworld.logs import grade_from_elevation, resample_1hz, segment_modes
 
@@ -362,6 +574,25 @@ def prepare_trip(
         edges = np.concatenate((edges[idx], [edges[idx[-1] + 1]]))
         v_edges = np.concatenate((v_edges[idx], [v_edges[idx[-1] + 1]]))
         grade_edges = np.concatenate((grade_edges[idx], [grade_edges[idx[-1] + 1]]))
+    acc_log = col("accel_logged_mps2")
+    torque = col("motor_torque_nm")
+    mech = resolve_mech_source(mech_source, torque is not None, acc_log is not None, name)
+    grade_source = "elevation" if not flat else "none"
+    if mech == "accelerometer":
+        from evenergy.realworld.grade import fuse_grade
+
+        v_bins = 0.5 * (v_edges[1:] + v_edges[:-1])
+        z_bins = col("elevation_m")
+        g_bins = fuse_grade(v_bins * dt, dt, z_bins, acc_log, np.diff(v_edges) / np.where(dt > 0, dt, 1.0))
+        centres = 0.5 * (edges[1:] + edges[:-1])
+        grade_edges = np.interp(edges, centres, g_bins)
+        grade_source = (
+            "elevation + accelerometer + speed (Kalman/RTS)"
+            if z_bins is not None
+            else "accelerometer + speed (Kalman/RTS)"
+        )
+        flat = False
+        notes[:] = [x for x in notes if not x.startswith("no elevation")]
     sel = lambda x: None if x is None else np.asarray(x)[keep]
     return TripData(
         name=name,
@@ -382,8 +613,33 @@ def prepare_trip(
         lag_s=lag_s,
         flat=flat,
         notes=notes,
-        motor_torque_nm=sel(col("motor_torque_nm")),
+        motor_torque_nm=sel(torque),
+        accel_logged_mps2=sel(acc_log),
+        grade_source=grade_source,
     )
+
+
+#: Sources of the mechanical power: ``speed`` (speed and the elevation's grade), ``accelerometer``
+#: (grade fused from elevation, accelerometer and speed), ``torque`` (logged motor torque x motor
+#: speed), ``auto`` (torque where logged, else the accelerometer where logged, else speed).
+MECH_SOURCES = ("speed", "accelerometer", "torque", "auto")
+
+
+def resolve_mech_source(source: str, has_torque: bool, has_accel: bool, where: str = "log") -> str:
+    """The mechanical-power source a log supports: ``source`` checked, ``auto`` resolved."""
+    s = str(source).strip().lower()
+    if s not in MECH_SOURCES:
+        raise LogFormatError(f"--mech-source: expected one of {', '.join(MECH_SOURCES)}, found {source!r}")
+    if s == "auto":
+        return "torque" if has_torque else "accelerometer" if has_accel else "speed"
+    if s == "torque" and not has_torque:
+        raise LogFormatError(f"{where}: --mech-source torque needs a logged motor torque (motor_torque_nm), found none")
+    if s == "accelerometer" and not has_accel:
+        raise LogFormatError(
+            f"{where}: --mech-source accelerometer needs a logged longitudinal acceleration (accel_logged_mps2), "
+            "found none"
+        )
+    return s
 
 
 # ---------------------------------------------------------------------------------------------

@@ -226,7 +226,12 @@ def overall_metrics(frames: Iterable[pd.DataFrame], trip_rows: list[dict], pred_
 
 
 def validate(
-    logs, vehicle, lag_s: float | None = None, window_m: float = 200.0, temperature: TemperatureModel | None = None
+    logs,
+    vehicle,
+    lag_s: float | None = None,
+    window_m: float = 200.0,
+    temperature: TemperatureModel | None = None,
+    mech_source: str = "speed",
 ) -> ValidationResult:
     """Re-simulate every trip of ``logs`` with ``vehicle`` and compare with the measured battery power.
 
@@ -244,6 +249,10 @@ def validate(
     temperature : TemperatureModel, optional
         The road load's temperature model; None reads it from the sidecar of a calibrated vehicle file,
         else air density from temperature only.
+    mech_source : str
+        ``speed`` (grade from elevation), ``accelerometer`` (grade fused from elevation, accelerometer
+        and speed), ``torque`` (the logged motor torque drives the motor; evaluated by the engine's
+        compiled step chain, :func:`evenergy.realworld.calibration.validate_chain`) or ``auto``.
 
     Returns
     -------
@@ -281,7 +290,27 @@ def validate(
     if temperature is None:
         temperature = TemperatureModel.for_vehicle(vehicle if isinstance(vehicle, (str, Path)) else spec)
     items = logs if (isinstance(logs, list) and logs and all(isinstance(x, TripData) for x in logs)) else None
-    trips = items if items is not None else [prepare_trip(df, spec, lag_s, window_m) for df in load_trips(logs)]
+    excluded: dict[str, str] = {}
+    if items is None:
+        from evenergy.realworld.trips import drives
+
+        frames_in, excluded = drives(load_trips(logs))
+        if not frames_in:
+            raise LogFormatError(
+                f"expected at least one drive in the logs, found none ({'; '.join(excluded.values())})"
+            )
+        items = [prepare_trip(df, spec, lag_s, window_m, mech_source=mech_source) for df in frames_in]
+    trips = items
+    from evenergy.realworld.trips import resolve_mech_source
+
+    mechs = {
+        resolve_mech_source(mech_source, t.motor_torque_nm is not None, t.accel_logged_mps2 is not None, t.name)
+        for t in trips
+    }
+    if mechs == {"torque"}:
+        from evenergy.realworld.calibration import torque_vehicle, validate_chain
+
+        return validate_chain(trips, torque_vehicle(spec), temperature, "torque")
     rows, frames = [], {}
     for trip in trips:
         ts = simulate_trip(trip, spec, temperature)
@@ -297,7 +326,7 @@ def validate(
         rows.append(row)
         frames[trip.name] = ts
     overall = overall_metrics(frames.values(), rows)
-    notes = sorted({n for t in trips for n in t.notes})
+    notes = sorted({n for t in trips for n in t.notes}) + [f"left out {k}: {v}" for k, v in excluded.items()]
     return ValidationResult(spec.name, overall, rows, frames, {t.name: t for t in trips}, notes)
 
 
@@ -319,8 +348,12 @@ def mechanical_power(trip: TripData, vehicle=None, source: str = "auto") -> tupl
     from evenergy.physics import driveline, dynamics
     from evenergy.vehicle.spec import load_vehicle
 
+    if source in ("speed", "accelerometer"):
+        source = "model"  # the road-load model, on the grade the trip was prepared with
     if source not in ("auto", "torque", "model"):
-        raise FitError(f"mechanical power source: expected auto, torque or model, found {source!r}")
+        raise FitError(
+            f"mechanical power source: expected auto, torque, speed, accelerometer or model, found {source!r}"
+        )
     spec = load_vehicle(vehicle) if vehicle is not None else None
     if source in ("auto", "torque") and trip.motor_torque_nm is not None and spec is not None:
         w = driveline.motor_speed(trip.v_mean, spec.wheel_radius_m, spec.gear_ratio)
@@ -389,7 +422,7 @@ def fit_modes_on_logs(logs, vehicle=None, source: str = "auto", min_samples: int
     """
     from evenergy.learn.fitting import fit_curve
 
-    trips, vehicle = _trips_and_vehicle(logs, vehicle)
+    trips, vehicle = _trips_and_vehicle(logs, vehicle, source)
     out = {}
     for mname, (x, y) in mode_samples(trips, vehicle, source).items():
         if x.size < min_samples:
@@ -400,7 +433,7 @@ def fit_modes_on_logs(logs, vehicle=None, source: str = "auto", min_samples: int
     return out
 
 
-def _trips_and_vehicle(logs, vehicle):
+def _trips_and_vehicle(logs, vehicle, source: str = "auto"):
     from evenergy.vehicle.spec import load_vehicle
 
     if isinstance(logs, list) and logs and all(isinstance(x, TripData) for x in logs):
@@ -415,7 +448,16 @@ def _trips_and_vehicle(logs, vehicle):
             raise FitError(f"{_where(frames[0])}: expected a vehicle (the log names none)")
         vehicle = hint
     spec = load_vehicle(vehicle)
-    return [prepare_trip(df, spec) for df in frames], spec
+    prep = "accelerometer" if source == "accelerometer" else "auto" if source == "auto" else "speed"
+    trips = []
+    for df in frames:
+        mech = prep
+        if prep == "auto":  # the accelerometer's grade where the log has no torque but an accelerometer
+            has_t = "motor_torque_nm" in df.columns and bool(np.isfinite(df["motor_torque_nm"]).any())
+            has_a = "accel_logged_mps2" in df.columns and bool(np.isfinite(df["accel_logged_mps2"]).any())
+            mech = "accelerometer" if has_a and not has_t else "speed"
+        trips.append(prepare_trip(df, spec, mech_source=mech))
+    return trips, spec
 
 
 # ---------------------------------------------------------------------------------------------

@@ -182,6 +182,10 @@ def import_logs(
 ) -> list[dict]:
     """Read logs into one normalized Parquet table at ``out`` and return the per-trip summaries.
 
+    Charging sessions (:func:`evenergy.realworld.trips.split_charging`) are cut out of the drives and
+    listed as rows of ``kind`` ``"charging"``, not written as trips; a drive that repeats another
+    (:func:`evenergy.realworld.trips.duplicate_trips`) carries ``duplicate_of``.
+
     Each log is read (:func:`read_log`), resampled on ``period_s`` bins where given
     (:func:`~evenergy.realworld.logs.resample_1hz`, energy-preserving) and given its derived signals
     (:func:`~evenergy.realworld.logs.add_derived`); the table holds them all with a ``trip`` column
@@ -190,21 +194,41 @@ def import_logs(
     """
     from evenergy._util.io import atomic_path
     from evenergy.realworld.logs.derive import add_derived, resample_1hz, summary
+    from evenergy.realworld.trips import duplicate_trips, split_charging
 
     period = period_s
     frames, rows, names = [], [], dict[str, int]()
+    sessions: list[dict] = []
     for p in paths:
-        df = read_log(p, format=format, column_map=column_map, current_sign=current_sign)
-        if period:
-            df = resample_1hz(df, period)
-        df = add_derived(df)
-        name = str(df.attrs.get("trip"))
-        names[name] = names.get(name, 0) + 1
-        if names[name] > 1:
-            name = f"{name}#{names[name]}"
-            df.attrs["trip"] = name
-        rows.append(summary(df))
-        frames.append(df.assign(trip=name, source_file=str(p)))
+        df0 = read_log(p, format=format, column_map=column_map, current_sign=current_sign)
+        parts, ss = split_charging(df0)
+        sessions.extend(dict(s, source_file=str(p)) for s in ss)
+        for df in parts:
+            if period:
+                df = resample_1hz(df, period)
+            df = add_derived(df)
+            name = str(df.attrs.get("trip"))
+            names[name] = names.get(name, 0) + 1
+            if names[name] > 1:
+                name = f"{name}#{names[name]}"
+                df.attrs["trip"] = name
+            rows.append(summary(df))
+            frames.append(df.assign(trip=name, source_file=str(p)))
+    if not frames:
+        raise LogFormatError(f"expected at least one drive in the logs, found only {len(sessions)} charging session(s)")
+    dup = duplicate_trips([f.drop(columns=["trip", "source_file"]) for f in frames])
+    for r in rows:
+        if r.get("trip") in dup:
+            r["duplicate_of"] = dup[r["trip"]]
+    for ss in sessions:
+        rows.append(
+            {
+                "trip": f"{ss['trip']} (charging)",
+                "kind": "charging",
+                "duration_s": ss["duration_s"],
+                "energy_kwh": ss["energy_kwh"],
+            }
+        )
     table = pd.concat(frames, ignore_index=True)
     table["mode"] = table["mode"].astype(str)
     out = Path(out)

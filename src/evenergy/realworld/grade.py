@@ -1,0 +1,125 @@
+"""Road grade fused from elevation, longitudinal accelerometer and speed by a Kalman filter and a
+Rauch-Tung-Striebel smoother.
+
+A longitudinal accelerometer fixed to the body measures the specific force ``f_x = dv/dt + g sin(theta)``
+(the accelerometer does not feel gravity's component across its axis): with the speed's derivative
+taken away, ``(f_x - dv/dt) / g`` is a direct, if noisy and offset, reading of the grade's sine. A
+logged elevation (GPS or map) reads the integral of the same sine over distance, ``dz = sin(theta) ds``,
+with metres of noise but no drift. The two are fused on a log's 1 s bins by a linear Kalman filter
+over the state ``x = [z, s, b]``: elevation ``z`` (m), grade sine ``s`` and the accelerometer's offset
+``b`` (a mounting pitch or sensor bias, in units of ``g``), with the transition
+
+    z[k+1] = z[k] + s[k] ds[k],   s[k+1] = s[k] + w_s,   b[k+1] = b[k] + w_b,
+
+process noise ``var(w_s) = Q_GRADE_PER_M * ds`` (grade changes with the road travelled, not with time)
+and ``var(w_b) = Q_BIAS_PER_S * dt``, and the measurements ``z_log = z + e_z`` and
+``(f_x - dv/dt) / g = s + b + e_a``. The forward filter is followed by the fixed-interval smoother of
+Rauch, Tung and Striebel (H. E. Rauch, F. Tung, C. T. Striebel, "Maximum likelihood estimates of linear
+dynamic systems", AIAA Journal 3(8), 1965, 1445-1450), so that every bin's grade uses the whole trip.
+Without elevation the offset is not observable and is left out of the state (taken as 0); without
+the accelerometer the filter smooths the elevation alone. The matrix algebra is numpy's.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from evenergy.units import G
+
+__all__ = [
+    "Q_BIAS_PER_S",
+    "Q_GRADE_PER_M",
+    "SIGMA_ACCEL_G",
+    "SIGMA_ELEVATION_M",
+    "fuse_grade",
+]
+
+#: Variance of the grade sine's change per metre of road (1/m): a change of 0.05 over 100 m is one sigma.
+Q_GRADE_PER_M = 0.05**2 / 100.0
+#: Variance of the accelerometer offset's change per second (a slow drift of 0.002 g per 1000 s).
+Q_BIAS_PER_S = 0.002**2 / 1000.0
+#: Noise of a logged elevation sample (m): GPS elevation is good to metres.
+SIGMA_ELEVATION_M = 2.0
+#: Noise of one 1 s reading of (f_x - dv/dt) / g: road vibration and the speed's quantisation.
+SIGMA_ACCEL_G = 0.03
+
+
+def fuse_grade(
+    ds_m: np.ndarray,
+    dt_s: np.ndarray,
+    elevation_m: np.ndarray | None = None,
+    specific_force_mps2: np.ndarray | None = None,
+    accel_from_speed_mps2: np.ndarray | None = None,
+    sigma_elevation_m: float = SIGMA_ELEVATION_M,
+    sigma_accel_g: float = SIGMA_ACCEL_G,
+) -> np.ndarray:
+    """Grade angle (rad) of each bin from its distance ``ds_m`` and duration ``dt_s`` and whichever of the
+    bin-mean elevation and the bin-mean accelerometer specific force (with ``accel_from_speed_mps2``,
+    the speed's change over the bin) are given (module docstring). NaN measurements are skipped."""
+    ds = np.asarray(ds_m, float)
+    dt = np.asarray(dt_s, float)
+    n = ds.size
+    has_z = elevation_m is not None and np.isfinite(elevation_m).sum() > 1
+    has_a = specific_force_mps2 is not None and accel_from_speed_mps2 is not None
+    if not (has_z or has_a) or n == 0:
+        return np.zeros(n)
+    nx = 3 if (has_z and has_a) else 2
+    ya = (
+        (np.asarray(specific_force_mps2, float) - np.asarray(accel_from_speed_mps2, float)) / G
+        if has_a
+        else np.full(n, np.nan)
+    )
+    zm = np.asarray(elevation_m, float) if has_z else np.full(n, np.nan)
+    x = np.zeros(nx)
+    P = np.diag([1e4, 0.01, 0.01][:nx])
+    if has_z:
+        first = np.flatnonzero(np.isfinite(zm))[0]
+        x[0] = zm[first]
+    H_z = np.zeros(nx)
+    H_z[0] = 1.0
+    H_a = np.zeros(nx)
+    H_a[1] = 1.0
+    if nx == 3:
+        H_a[2] = 1.0
+    r_z, r_a = sigma_elevation_m**2, sigma_accel_g**2
+    xf = np.empty((n, nx))
+    Pf = np.empty((n, nx, nx))
+    xp_all = np.empty((n, nx))
+    Pp_all = np.empty((n, nx, nx))
+    F_all = np.empty((n, nx, nx))
+    for k in range(n):
+        F = np.eye(nx)
+        if k > 0:
+            F[0, 1] = ds[k - 1]
+            Q = np.zeros((nx, nx))
+            Q[0, 0] = 1e-6 * ds[k - 1]
+            Q[1, 1] = Q_GRADE_PER_M * ds[k - 1] + 1e-12
+            if nx == 3:
+                Q[2, 2] = Q_BIAS_PER_S * dt[k - 1]
+            x = F @ x
+            P = F @ P @ F.T + Q
+        F_all[k] = F
+        xp_all[k] = x
+        Pp_all[k] = P
+        for H, y, r in ((H_z, zm[k], r_z), (H_a, ya[k], r_a)):
+            if not np.isfinite(y):
+                continue
+            if H is H_a and not has_a:
+                continue
+            if H is H_z and not has_z:
+                continue
+            s = float(H @ P @ H) + r
+            K = (P @ H) / s
+            x = x + K * (y - float(H @ x))
+            P = P - np.outer(K, H @ P)
+        xf[k] = x
+        Pf[k] = P
+    # Rauch-Tung-Striebel backward pass
+    xs = xf.copy()
+    Ps = Pf.copy()
+    for k in range(n - 2, -1, -1):
+        F = F_all[k + 1]
+        C = Pf[k] @ F.T @ np.linalg.inv(Pp_all[k + 1])
+        xs[k] = xf[k] + C @ (xs[k + 1] - xp_all[k + 1])
+        Ps[k] = Pf[k] + C @ (Ps[k + 1] - Pp_all[k + 1]) @ C.T
+    return np.arcsin(np.clip(xs[:, 1], -0.5, 0.5))
