@@ -70,6 +70,9 @@ def fit_map_cmd(
     seed: int = typer.Option(0, "--seed", help="seed of the split and of the fits' samples"),
     include_flagged: bool = typer.Option(False, "--include-flagged", help="train on rows flagged infeasible too"),
     as_json: bool = typer.Option(False, "--json", help="print Table 6's rows as JSON"),
+    mech_source: str = typer.Option(
+        "auto", "--mech-source", help="with --logs: speed|accelerometer|torque|auto, the mechanical power's source"
+    ),
 ) -> None:
     """Learned maps mechanical -> battery power (Section 5.2-5.3): Table 6, Tables 7-8, Figures 11-14.
 
@@ -84,7 +87,12 @@ def fit_map_cmd(
     kinds = list(M.MAP_KINDS) if model.lower() == "all" else [model.lower()]
     if any(k not in M.MAP_KINDS for k in kinds):
         raise FitError(f"--model '{model}': expected one of {', '.join(M.MAP_KINDS)} or all")
+    from evenergy.realworld.trips import MECH_SOURCES
     from evenergy.report.maps import fit_maps
+
+    mech = mech_source.strip().lower()
+    if mech not in MECH_SOURCES:
+        raise FitError(f"--mech-source: expected one of {', '.join(MECH_SOURCES)}, found {mech_source!r}")
 
     rows, table_text, files = fit_maps(
         out,
@@ -96,6 +104,7 @@ def fit_map_cmd(
         split=split,
         seed=seed,
         include_flagged=include_flagged,
+        mech_source=mech,
     )
     if as_json:
         _print_json(rows)

@@ -425,7 +425,7 @@ MIN_BRANCH_SPREAD_K = 3.0
 def standstill_points(trips: Sequence[TripData]) -> list[dict[str, Any]]:
     """Per trip with enough standing time: mean ambient temperature and mean battery power at standstill.
 
-    A standing bin (both edge speeds below :data:`STANDSTILL_MPS`) draws nothing for traction (the
+    A standing bin (both edge speeds below :data:`STANDSTILL_MPS`, and so are its neighbours') draws nothing for traction (the
     engine's chain gives 0 W at rest with no auxiliary load), so its battery power is the 12 V load
     through the DC/DC converter plus the heater or A/C: the auxiliaries measured by the battery alone.
     """
@@ -435,6 +435,9 @@ def standstill_points(trips: Sequence[TripData]) -> list[dict[str, Any]]:
         if amb is None:
             continue
         still = (tr.speed_mps[1:] < STANDSTILL_MPS) & (tr.speed_mps[:-1] < STANDSTILL_MPS)
+        # one bin off each end of a stop: the logger's lag between speed and power smears the last
+        # braking and the first pull-away into them
+        still[1:-1] = still[1:-1] & still[:-2] & still[2:]
         dur = float(np.sum(tr.dt_s[still]))
         if dur < MIN_STANDSTILL_S:
             continue

@@ -34,8 +34,8 @@ __all__ = [
     "fuse_grade",
 ]
 
-#: Variance of the grade sine's change per metre of road (1/m): a change of 0.05 over 100 m is one sigma.
-Q_GRADE_PER_M = 0.05**2 / 100.0
+#: Variance of the grade sine's change per metre of road (1/m): a change of 0.02 over 100 m is one sigma.
+Q_GRADE_PER_M = 0.02**2 / 100.0
 #: Variance of the accelerometer offset's change per second (a slow drift of 0.002 g per 1000 s).
 Q_BIAS_PER_S = 0.002**2 / 1000.0
 #: Noise of a logged elevation sample (m): GPS elevation is good to metres.

@@ -342,10 +342,11 @@ def duplicate_trips(frames: list[pd.DataFrame]) -> dict[str, str]:
             nj, tj, dj, kj = info[j]
             if nj in out:
                 continue
-            same = ki == kj and ki[0] > 0
             if ti is not None and tj is not None:
                 overlap = min(ti + di, tj + dj) - max(ti, tj)
-                same = same or overlap > 0.5 * min(di, dj) > 0
+                same = overlap > 0.5 * min(di, dj) > 0
+            else:
+                same = ki == kj and ki[0] > 0
             if same:
                 out[nj] = ni
     return out

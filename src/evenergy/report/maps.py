@@ -21,6 +21,7 @@ def fit_maps(
     split: str = "row",
     seed: int = 0,
     include_flagged: bool = False,
+    mech_source: str = "auto",
 ) -> tuple[list[dict], str, list[Path]]:
     """Fit the maps and write them to ``out``; returns ``(rows, tables_text, files)``.
 
@@ -83,7 +84,7 @@ def fit_maps(
         fit_modes = getattr(validate, "fit_modes_on_logs", None)
         if fit_modes is None:
             raise FitError("--logs: this installation has no evenergy.realworld.validation.fit_modes_on_logs")
-        fits = fit_modes([str(p) for p in logs], vehicle=vehicle)
+        fits = fit_modes([str(p) for p in logs], vehicle=vehicle, source=mech_source)
         block = ["Per-mode fits on the logs (powers in kW, battery power with the article's sign)"]
         for mode_name, res in fits.items():
             block.append(f"{mode_name}:\n{res.table()}")

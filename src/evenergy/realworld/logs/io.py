@@ -220,13 +220,13 @@ def import_logs(
     for r in rows:
         if r.get("trip") in dup:
             r["duplicate_of"] = dup[r["trip"]]
-    for ss in sessions:
+    for sess in sessions:
         rows.append(
             {
-                "trip": f"{ss['trip']} (charging)",
+                "trip": f"{sess['trip']} (charging)",
                 "kind": "charging",
-                "duration_s": ss["duration_s"],
-                "energy_kwh": ss["energy_kwh"],
+                "duration_s": sess["duration_s"],
+                "energy_kwh": sess["energy_kwh"],
             }
         )
     table = pd.concat(frames, ignore_index=True)

@@ -1,0 +1,295 @@
+"""The calibration's quality gate, HVAC from battery power alone, the torque and accelerometer paths,
+the grade fusion, and logs as owners have them (charging sessions, repeated drives, the multi-trip
+Parquet, an inverted current sign): checked on synthetic logs whose truth is known."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from evenergy.engine.simulation import Conditions, Trace, simulate
+from evenergy.errors import LogFormatError
+from evenergy.physics import auxiliary
+from evenergy.realworld.calibration import (
+    fit_hvac_from_battery,
+    model_battery_power,
+    quality_warnings,
+    torque_inputs,
+)
+from evenergy.realworld.grade import fuse_grade
+from evenergy.realworld.trips import (
+    check_log,
+    drives,
+    duplicate_trips,
+    load_trips,
+    prepare_trip,
+    split_charging,
+)
+from evenergy.units import J_PER_KWH, G
+from evenergy.vehicle.spec import load_vehicle
+
+# ---------------------------------------------------------------------------------------------
+# quality gate
+
+
+def _p(value, std, lo, hi, at=False, ident=True):
+    return {"value": value, "std": std, "lower_bound": lo, "upper_bound": hi, "at_bound": at, "identified": ident}
+
+
+def test_quality_gate_names_each_finding():
+    params = {
+        "rolling_resistance_coefficient": _p(0.004, 0.001, 0.004, 0.02, at=True),
+        "aux_base_load_w": _p(80.0, 120.0, 0.0, 1500.0),
+        "payload_kg": _p(100.0, 20.0, 0.0, 400.0),
+        "rotating_mass_factor": _p(1.05, 0.01, 1.0, 1.2),
+        "regen_fade_start_kmh": _p(5.0, float("nan"), 0.0, 15.0, ident=False),
+    }
+    corr = np.eye(5)
+    corr[2, 3] = corr[3, 2] = -0.99
+    fit = {"parameter_order": list(params), "correlation": corr.tolist()}
+    w = quality_warnings(
+        params,
+        fit,
+        n_train=1,
+        n_validate=0,
+        dropped={"drag_coefficient": "coast-down vehicle"},
+        physics_median_pct=7.9,
+        baseline_median_pct=3.35,
+        hvac_notes=["heating slope kept at the prior"],
+    )
+    codes = [(x["code"], x["parameter"]) for x in w]
+    assert ("at_bound", "rolling_resistance_coefficient") in codes
+    assert ("std_ge_value", "aux_base_load_w") in codes
+    assert ("correlated", "payload_kg,rotating_mass_factor") in codes
+    assert ("not_identified", "regen_fade_start_kmh") in codes
+    assert ("dropped", "drag_coefficient") in codes
+    assert ("single_trip", "") in codes and ("few_validation_trips", "") in codes
+    assert ("baseline_better", "") in codes and ("hvac_prior", "hvac") in codes
+    assert "lower bound" in next(x["message"] for x in w if x["code"] == "at_bound")
+    # a clean fit: nothing to say
+    clean = {"payload_kg": _p(100.0, 20.0, 0.0, 400.0)}
+    assert (
+        quality_warnings(clean, {"parameter_order": ["payload_kg"], "correlation": [[1.0]]}, 10, 5, {}, 2.0, 3.0) == []
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# HVAC and the 12 V load from battery power alone
+
+
+def _stop_and_go(n_stops=4, stop_s=60, drive_s=120, v=12.0):
+    t, vs = [0.0], [0.0]
+    for _ in range(n_stops):
+        for _ in range(stop_s):
+            t.append(t[-1] + 1.0)
+            vs.append(0.0)
+        for k in range(drive_s):
+            t.append(t[-1] + 1.0)
+            vs.append(v * min(1.0, (k + 1) / 10.0, (drive_s - k - 1) / 10.0))
+    return np.array(t), np.array(vs)
+
+
+def _hvac_logs(spec, temps):
+    logs = []
+    t1, v1 = _stop_and_go()
+    for k, temp in enumerate(temps):
+        cond = Conditions(temp_c=temp, battery_temp_c=temp, soc0=0.7, hvac=True)
+        ts = simulate(spec, Trace(f"t{k}", t1, v1, np.zeros_like(t1)), "backward", cond).timeseries
+        p = np.concatenate((ts["p_batt_w"].to_numpy()[1:], [ts["p_batt_w"].to_numpy()[-1]]))
+        df = pd.DataFrame({"time_s": t1, "speed_mps": v1, "p_batt_w": p, "ambient_temp_c": temp, "batt_temp_c": temp})
+        df.attrs = {"trip": f"trip{k + 1}", "source_file": f"trip{k + 1}.csv"}
+        logs.append(prepare_trip(df, spec, lag_s=0.0))
+    return logs
+
+
+def test_hvac_and_12v_load_identified_from_standing_power():
+    true = load_vehicle("bmw-i3-60ah").replace(
+        rescale_pack=False, aux_base_load_w=420.0, hvac_heating_w_per_k=300.0, hvac_cooling_w_per_k=150.0
+    )
+    prior = true.replace(
+        rescale_pack=False, aux_base_load_w=250.0, hvac_heating_w_per_k=150.0, hvac_cooling_w_per_k=80.0
+    )
+    trips = _hvac_logs(true, [-5.0, 2.0, 8.0, 14.0, 20.0, 27.0, 33.0])
+    fields, report = fit_hvac_from_battery(trips, prior)
+    assert report["identified"] == {"aux_base_load_w": True, "hvac_heating_w_per_k": True, "hvac_cooling_w_per_k": True}
+    assert fields["aux_base_load_w"] == pytest.approx(420.0, rel=0.02)
+    assert fields["hvac_heating_w_per_k"] == pytest.approx(300.0, rel=0.02)
+    assert fields["hvac_cooling_w_per_k"] == pytest.approx(150.0, rel=0.03)
+    assert report["notes"] == []
+
+
+def test_one_temperature_keeps_the_hvac_prior_and_says_so():
+    true = load_vehicle("bmw-i3-60ah").replace(rescale_pack=False, aux_base_load_w=420.0, hvac_heating_w_per_k=300.0)
+    prior = true.replace(rescale_pack=False, aux_base_load_w=250.0, hvac_heating_w_per_k=150.0)
+    trips = _hvac_logs(true, [5.0, 5.0, 5.0])
+    fields, report = fit_hvac_from_battery(trips, prior)
+    assert not report["identified"]["hvac_heating_w_per_k"]
+    assert fields["hvac_heating_w_per_k"] == 150.0  # the prior
+    assert any("heating slope kept at the prior" in n for n in report["notes"])
+    # the standing power at 5 C is still reproduced: the 12 V load is what the prior HVAC leaves
+    eta = prior.aux_dcdc_efficiency * prior.aux_lv_battery_efficiency
+    standing = 420.0 / eta + 300.0 * (18.0 - 5.0)
+    hv = auxiliary.hvac_power(5.0, 18.0, 24.0, 150.0, prior.hvac_cooling_w_per_k, 5000.0, 3000.0)
+    assert fields["aux_base_load_w"] / eta + hv == pytest.approx(standing, rel=0.01)
+
+
+# ---------------------------------------------------------------------------------------------
+# the torque path
+
+
+def test_torque_inputs_make_the_chain_carry_the_logged_shaft_power():
+    spec = load_vehicle("bmw-i3-60ah")
+    rng = np.random.default_rng(3)
+    n = 400
+    v = rng.uniform(2.0, 30.0, n)
+    a = rng.uniform(-0.5, 1.5, n)
+    g = rng.uniform(-0.03, 0.03, n)
+    from evenergy.physics import dynamics
+
+    f = dynamics.road_load_force(
+        v,
+        a,
+        g,
+        spec.mass_kg,
+        spec.cda_m2,
+        spec.crr,
+        0.0,
+        spec.air_density_kg_m3,
+        spec.rotating_mass_factor,
+        spec.road_load_b_n_per_mps,
+    )
+    p_wheel = f * v
+    trac = p_wheel > 0
+    eta = spec.driveline_efficiency
+    p_shaft = np.where(trac, p_wheel / eta, p_wheel * eta)
+    a2, g2 = torque_inputs(spec, v, p_shaft, np.full(n, spec.crr), np.full(n, spec.air_density_kg_m3), a, g)
+    assert np.all(g2 == 0.0)
+    p_speed = model_battery_power(spec, v, a, g, np.zeros(n))
+    p_torque = model_battery_power(spec, v, a2, g2, np.zeros(n))
+    # in traction the same battery power: the road load was only a way to carry the shaft power
+    np.testing.assert_allclose(p_torque[trac], p_speed[trac], rtol=1e-6, atol=1e-3)
+
+
+# ---------------------------------------------------------------------------------------------
+# grade fusion (Kalman filter + Rauch-Tung-Striebel smoother)
+
+
+def _road(n=1200, v=15.0, seed=0):
+    rng = np.random.default_rng(seed)
+    dt = np.ones(n)
+    ds = v * dt
+    x = np.cumsum(ds)
+    theta = 0.04 * np.sin(x / 1500.0)
+    z = 300.0 + np.cumsum(np.sin(theta) * ds)
+    return rng, dt, ds, theta, z
+
+
+def test_fused_grade_from_elevation_and_accelerometer_removes_the_offset():
+    rng, dt, ds, theta, z = _road()
+    z_log = np.round(z + rng.normal(0.0, 1.5, z.size))  # GPS-like elevation, whole metres
+    dv = rng.normal(0.0, 0.3, z.size)  # speed changes
+    f_x = dv + G * np.sin(theta) + 0.02 * G + rng.normal(0.0, 0.2, z.size)  # 0.02 g mounting offset
+    fused = fuse_grade(ds, dt, z_log, f_x, dv)
+    acc_only = np.arcsin(np.clip((f_x - dv) / G, -1, 1))
+    rms = lambda e: float(np.sqrt(np.mean(e[100:-100] ** 2)))  # noqa: E731
+    assert rms(fused - theta) < 0.004  # a tenth of the grade's amplitude
+    assert rms(fused - theta) < 0.25 * rms(acc_only - theta)  # the offset and the noise are gone
+
+
+def test_fused_grade_from_elevation_alone_follows_the_road():
+    rng, dt, ds, theta, z = _road(seed=1)
+    fused = fuse_grade(ds, dt, z + rng.normal(0.0, 1.0, z.size), None, None)
+    assert float(np.sqrt(np.mean((fused - theta)[100:-100] ** 2))) < 0.006
+    assert np.all(fuse_grade(ds, dt, None, None, None) == 0.0)
+
+
+# ---------------------------------------------------------------------------------------------
+# logs as owners have them
+
+
+def _log(name, t, v, p, start=None):
+    df = pd.DataFrame({"time_s": t, "speed_mps": v, "p_batt_w": p})
+    df.attrs = {"trip": name, "source_file": f"{name}.csv", "start_datetime": start}
+    return df
+
+
+def test_charging_session_is_cut_out_and_reported():
+    t = np.arange(0.0, 1800.0, 1.0)
+    v = np.where((t < 600) | (t >= 1200), 15.0, 0.0)
+    p = np.where(v > 0, 12_000.0, -50_000.0)  # 50 kW DC charging while standing
+    parts, sessions = split_charging(_log("Trip_2024-03-02_06-47-09", t, v, p))
+    assert [g.attrs["trip"] for g in parts] == ["Trip_2024-03-02_06-47-09/drive1", "Trip_2024-03-02_06-47-09/drive2"]
+    assert len(sessions) == 1
+    assert sessions[0]["energy_kwh"] == pytest.approx(-50_000.0 * 599.0 / J_PER_KWH, rel=1e-3)
+    # a log that is all charging is no trip at all
+    kept, excluded = drives([_log("charge", t, np.zeros_like(t), np.full(t.size, -40_000.0))])
+    assert kept == [] and "charging session" in next(iter(excluded.values()))
+
+
+def test_repeated_drive_is_flagged_and_left_out():
+    t = np.arange(0.0, 1200.0, 1.0)
+    whole = _log(
+        "2024-01-05_11-26-58_za-pb-reference-04",
+        t,
+        np.full(t.size, 20.0),
+        np.full(t.size, 9000.0),
+        "2024-01-05T11:26:58",
+    )
+    part = _log(
+        "2024-01-05_11-26-58_100kmh-test", t[:400], np.full(400, 27.0), np.full(400, 15000.0), "2024-01-05T11:26:58"
+    )
+    other = _log("2024-01-08_07-06-36", t, np.full(t.size, 20.0), np.full(t.size, 9000.0), "2024-01-08T07:06:36")
+    assert duplicate_trips([whole, part, other]) == {part.attrs["trip"]: whole.attrs["trip"]}
+    kept, excluded = drives([whole, part, other])
+    assert [d.attrs["trip"] for d in kept] == [whole.attrs["trip"], other.attrs["trip"]]
+    assert "repeats the drive" in excluded[part.attrs["trip"]]
+
+
+def test_regeneration_above_traction_is_an_error_suggesting_current_sign():
+    t = np.arange(0.0, 600.0, 1.0)
+    df = _log("inverted", t, np.full(t.size, 15.0), np.full(t.size, -9000.0))
+    with pytest.raises(LogFormatError, match="--current-sign"):
+        check_log(df)
+
+
+def test_multi_trip_parquet_is_read_by_its_trip_column(tmp_path):
+    t = np.arange(0.0, 300.0, 1.0)
+    a = pd.DataFrame({"time_s": t, "speed_mps": 10.0, "p_batt_w": 8000.0, "trip": "north"})
+    b = pd.DataFrame({"time_s": t, "speed_mps": 12.0, "p_batt_w": 9000.0, "trip": "south"})
+    path = tmp_path / "trips.parquet"
+    pd.concat([a, b]).assign(source_file="x.csv", mode="traction").to_parquet(path)
+    frames = load_trips([path])
+    assert [f.attrs["trip"] for f in frames] == ["north", "south"]
+    assert frames[1]["speed_mps"].iloc[0] == 12.0 and "trip" not in frames[0].columns
+    bad = pd.concat([a, a.assign(time_s=t[::-1])]).assign(trip="north")
+    bad.to_parquet(tmp_path / "bad.parquet")
+    with pytest.raises(LogFormatError, match="time must not decrease"):
+        load_trips([tmp_path / "bad.parquet"])
+
+
+# ---------------------------------------------------------------------------------------------
+# warnings widen the prediction interval
+
+
+def test_warnings_widen_the_interval_predict_reads(tmp_path):
+    from evenergy.predict.conditions import energy_interval
+    from evenergy.realworld.calibration import CalibrationResult
+
+    class _V:
+        trips = [
+            {"energy_measured_kwh": 1.0 + d, "energy_predicted_kwh": 1.0} for d in (0.02, -0.03, 0.01, 0.04, -0.02)
+        ]
+
+    res = CalibrationResult(None, "x", {}, [], [], {}, _V(), None, {}, warnings=[])
+    clean = res.interval_residuals_pct()
+    res.warnings = [{"code": "at_bound", "parameter": "p", "message": "m"}] * 4
+    wide = res.interval_residuals_pct()
+    np.testing.assert_allclose(wide, np.array(clean) * res.interval_widening)
+    assert res.interval_widening == pytest.approx(1.6)
+    i0 = energy_interval(calibration={"trip_energy_error_pct": clean})
+    i1 = energy_interval(calibration={"trip_energy_error_pct": wide})
+    assert i1.high_pct - i1.low_pct == pytest.approx(1.6 * (i0.high_pct - i0.low_pct), rel=1e-9)
+    json.dumps(wide)
