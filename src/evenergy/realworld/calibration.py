@@ -946,7 +946,9 @@ def _prepare(logs, spec, lag_s=None, mech_source: str = "speed", excluded=None) 
         excluded.update(ex)
     if not frames:
         raise FitError(f"calibration: expected at least one drive in the logs, found none ({'; '.join(ex.values())})")
-    return [prepare_trip(df, spec, lag_s, mech_source=mech_source) for df in frames]
+    from evenergy.realworld.trips import progress
+
+    return [prepare_trip(df, spec, lag_s, mech_source=mech_source) for df in progress(frames, "preparing trips")]
 
 
 #: Parameters a calibration on the logged motor torque leaves out: the torque carries the road load

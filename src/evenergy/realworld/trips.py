@@ -46,6 +46,7 @@ __all__ = [
     "estimate_lag",
     "load_trips",
     "prepare_trip",
+    "progress",
     "read_trip_table",
     "resolve_mech_source",
     "smooth_speed",
@@ -138,6 +139,25 @@ class TripData:
         if not ok.any():
             return None
         return float(np.sum(x[ok] * self.dt_s[ok]) / np.sum(self.dt_s[ok]))
+
+
+def progress(items, description: str, total: int | None = None):
+    """``items`` with a progress bar on standard error (rich), only when standard error is a terminal."""
+    import sys
+
+    items = list(items) if total is None else items
+    if not sys.stderr.isatty():
+        return items
+    from rich.console import Console
+    from rich.progress import track
+
+    return track(
+        items,
+        description=description,
+        total=total if total is not None else len(items),
+        console=Console(stderr=True),
+        transient=True,
+    )
 
 
 def _trip_name(df: pd.DataFrame) -> str:

@@ -299,7 +299,12 @@ def validate(
             raise LogFormatError(
                 f"expected at least one drive in the logs, found none ({'; '.join(excluded.values())})"
             )
-        items = [prepare_trip(df, spec, lag_s, window_m, mech_source=mech_source) for df in frames_in]
+        from evenergy.realworld.trips import progress
+
+        items = [
+            prepare_trip(df, spec, lag_s, window_m, mech_source=mech_source)
+            for df in progress(frames_in, "preparing trips")
+        ]
     trips = items
     from evenergy.realworld.trips import resolve_mech_source
 
@@ -311,8 +316,10 @@ def validate(
         from evenergy.realworld.calibration import torque_vehicle, validate_chain
 
         return validate_chain(trips, torque_vehicle(spec), temperature, "torque")
+    from evenergy.realworld.trips import progress
+
     rows, frames = [], {}
-    for trip in trips:
+    for trip in progress(trips, "validating"):
         ts = simulate_trip(trip, spec, temperature)
         m = power_metrics(trip.p_batt_w, ts["p_batt_w"].to_numpy(), trip.dt_s, trip.mode)
         row = {
@@ -449,8 +456,10 @@ def _trips_and_vehicle(logs, vehicle, source: str = "auto"):
         vehicle = hint
     spec = load_vehicle(vehicle)
     prep = "accelerometer" if source == "accelerometer" else "auto" if source == "auto" else "speed"
+    from evenergy.realworld.trips import progress
+
     trips = []
-    for df in frames:
+    for df in progress(frames, "preparing trips"):
         mech = prep
         if prep == "auto":  # the accelerometer's grade where the log has no torque but an accelerometer
             has_t = "motor_torque_nm" in df.columns and bool(np.isfinite(df["motor_torque_nm"]).any())

@@ -199,7 +199,9 @@ def import_logs(
     period = period_s
     frames, rows, names = [], [], dict[str, int]()
     sessions: list[dict] = []
-    for p in paths:
+    from evenergy.realworld.trips import progress
+
+    for p in progress(paths, "importing logs"):
         df0 = read_log(p, format=format, column_map=column_map, current_sign=current_sign)
         parts, ss = split_charging(df0)
         sessions.extend(dict(s, source_file=str(p)) for s in ss)
