@@ -293,3 +293,29 @@ def test_warnings_widen_the_interval_predict_reads(tmp_path):
     i1 = energy_interval(calibration={"trip_energy_error_pct": wide})
     assert i1.high_pct - i1.low_pct == pytest.approx(1.6 * (i0.high_pct - i0.low_pct), rel=1e-9)
     json.dumps(wide)
+
+
+def test_single_trip_calibration_warns_in_table_json_and_sidecar(tmp_path):
+    from typer.testing import CliRunner
+
+    from evenergy import simulate
+    from evenergy.cli import app
+
+    ts = simulate("renault-zoe-q210", "udds").timeseries
+    log = ts.rename(columns={"v_batt_v": "voltage_v", "i_batt_a": "current_a"})
+    log[["time_s", "speed_mps", "voltage_v", "current_a"]].to_csv(tmp_path / "only.csv", index=False)
+    out = tmp_path / "zoe.toml"
+    r = CliRunner().invoke(
+        app,
+        ["calibrate", str(tmp_path / "only.csv"), "--vehicle", "renault-zoe-q210", "--out", str(out), "--json"],
+    )
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.output)
+    codes = {w["code"] for w in d["warnings"]}
+    assert {"single_trip", "few_validation_trips"} <= codes
+    side = json.loads((tmp_path / "zoe.toml.calibration.json").read_text())
+    assert {w["code"] for w in side["warnings"]} == codes
+    assert side["trip_energy_error_pct"] == []  # no held-out trip: predict keeps its wide default
+    head = out.read_text().split("Signals used:")[1].split("\n")[0]
+    assert "speed" in head and "heater" not in head and "elevation" not in head
+    assert "# Warning: a single trip" in out.read_text()
