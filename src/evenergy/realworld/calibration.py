@@ -1,8 +1,8 @@
 """Calibration of a vehicle file to real-world logs, and the drift of the fitted values over time.
 
-:func:`calibrate` fits the parameters that 1 Hz battery power identifies, from speed and elevation
-alone (the logged heater and A/C power and the ambient and battery temperatures are inputs too; the
-accelerometer and the motor torque are not used):
+:func:`calibrate` fits the parameters that 1 Hz battery power identifies, by default from speed and
+elevation (the logged heater and A/C power and the ambient and battery temperatures are inputs too; the
+accelerometer and the motor torque with ``mech_source``):
 
 ======================================  =====================================================
 road load                               ``drag_coefficient`` (frontal area kept),
@@ -37,6 +37,23 @@ The calibrated vehicle is then validated with the real engine (:func:`evenergy.r
 on the held-out trips, so that calibration and engine cannot disagree. A plain baseline, a road-load
 regression with constant traction and regeneration efficiencies (:func:`fit_baseline`), is fitted on
 the same training trips and scored on the same validation trips for comparison.
+
+**Mechanical power** (``mech_source``): from speed and the elevation's grade (default), with the grade
+fused from elevation, accelerometer and speed (:mod:`evenergy.realworld.grade`), or from the logged motor
+torque (:func:`torque_inputs`: the chain then carries the logged shaft power, and the road load, the
+driveline and the braking split leave the fit, :data:`TORQUE_FIXED`).
+
+**HVAC without a heater signal.** Where the training logs carry no heater or A/C power, the 12 V load
+and the HVAC slopes come from the standing battery power against ambient temperature
+(:func:`fit_hvac_from_battery`); terms the temperatures cannot identify keep their prior, and the 12 V
+load leaves the power fit, so that nothing absorbs an unidentified term silently.
+
+**Quality gate** (:func:`quality_warnings`): parameters at a bound, standard errors at least the value,
+unidentified parameters, correlated pairs, dropped parameters, fewer than three validation trips, a
+single trip, a baseline that beats the physics and HVAC terms kept at the prior are warnings in the
+table, the JSON and the sidecar; the sidecar's ``trip_energy_error_pct`` (the held-out residuals that
+:func:`evenergy.predict.conditions.energy_interval` reads) is widened by them. Charging sessions are cut
+out of the logs and repeated drives left out (:func:`evenergy.realworld.trips.drives`).
 
 The calibrated file (:func:`write_calibration`) is the vehicle TOML with every fitted value
 commented with its standard error and the provenance in the header, plus a sidecar JSON
