@@ -548,7 +548,7 @@ def test_a_failure_halfway_through_fit_map_keeps_the_old_maps(tmp_path):
 
 def _slow_command(d: Path) -> list[str]:
     grid = d / "g.toml"
-    grid.write_text("[mass_kg]\nmin = 1000.0\nmax = 2000.0\nstep = 0.5\n")  # some tens of seconds
+    grid.write_text("[mass_kg]\nmin = 1500.0\nmax = 2500.0\nstep = 0.5\n")  # some tens of seconds
     return [sys.executable, "-m", "evenergy.cli", "dataset", "--grid", str(grid), "--out", str(d / "d.parquet")]
 
 
@@ -559,9 +559,9 @@ def test_a_signal_mid_write_leaves_nothing_and_says_so(tmp_path, sig, code):
     proc = subprocess.Popen(
         _slow_command(tmp_path), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path
     )
-    # the signal goes when the temporary output appears (the write is in progress), or 4 s after the
+    # the signal goes when the temporary output appears (the write in progress), or 8 s after the
     # start at the latest (the build under way): either way nothing may be left
-    limit = time.monotonic() + 4.0
+    limit = time.monotonic() + 8.0
     while time.monotonic() < limit and proc.poll() is None:
         if any(p.name.startswith(".d.parquet.") for p in tmp_path.iterdir()):
             break

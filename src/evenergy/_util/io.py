@@ -205,15 +205,16 @@ class Terminated(BaseException):
     unwinds (its temporary file removed) as for an interruption."""
 
 
-def install_termination_handler() -> None:
-    """Turn SIGTERM into :class:`Terminated` (the command line's entry point calls this once)."""
+def install_termination_handler():
+    """Turn SIGTERM into :class:`Terminated` (the command line's entry point calls this); returns the
+    handler it replaced (None off the main thread, where nothing is installed)."""
     if threading.current_thread() is not threading.main_thread():
-        return
+        return None
 
     def handler(signum, frame):
         raise Terminated(signum)
 
-    signal.signal(signal.SIGTERM, handler)
+    return signal.signal(signal.SIGTERM, handler)
 
 
 @contextlib.contextmanager

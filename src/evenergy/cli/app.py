@@ -117,7 +117,7 @@ def _main() -> None:
 
     from evenergy._util.io import Terminated, _cleanup_pending, install_termination_handler
 
-    install_termination_handler()
+    previous = install_termination_handler()
     try:
         rv = app(standalone_mode=False, prog_name="evenergy")
         if isinstance(rv, int) and rv != 0:  # typer.Exit(code) returns its code in this mode
@@ -158,6 +158,11 @@ def _main() -> None:
             err=True,
         )
         sys.exit(70)
+    finally:
+        if previous is not None:  # an in-process caller (a test, a notebook) gets its handler back
+            import signal
+
+            signal.signal(signal.SIGTERM, previous)
 
 
 from evenergy.cli import charge, plan, vehicle_new  # noqa: E402  (commands in their own modules, registered here)
