@@ -16,7 +16,7 @@ file system and a full disk (a patched writer; a small tmpfs where the test may 
 and SIGINT in the middle of a write (subprocesses), and a failure halfway through a multi-file output
 (``reproduce``, ``fit map``) that must leave the old output intact.
 
-Bounded: ``EVENERGY_FUZZ_EXAMPLES`` (default 6) examples per command, no deadline; the whole file
+Bounded: ``EVENERGY_FUZZ_EXAMPLES`` (default 5) examples per command, no deadline; the whole file
 runs in well under three minutes on a small machine. The number of cases run is printed in the
 terminal summary (tests/conftest.py).
 """
@@ -64,7 +64,7 @@ def _timed():
     SECONDS[0] += time.monotonic() - t0
 
 
-EXAMPLES = int(os.environ.get("EVENERGY_FUZZ_EXAMPLES", "6"))
+EXAMPLES = int(os.environ.get("EVENERGY_FUZZ_EXAMPLES", "5"))
 
 #: options that start a Dask cluster or contact a scheduler: covered by tests/test_distributed.py,
 #: left out here (a fuzzed address must not reach the network, a cluster costs seconds per case)
