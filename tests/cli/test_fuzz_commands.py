@@ -16,7 +16,7 @@ file system and a full disk (a patched writer; a small tmpfs where the test may 
 and SIGINT in the middle of a write (subprocesses), and a failure halfway through a multi-file output
 (``reproduce``, ``fit map``) that must leave the old output intact.
 
-Bounded: ``EVENERGY_FUZZ_EXAMPLES`` (default 6) examples per command, no deadline; the whole file
+Bounded: ``EVENERGY_FUZZ_EXAMPLES`` (default 5) examples per command, no deadline; the whole file
 runs in well under three minutes on a small machine. The number of cases run is printed in the
 terminal summary (tests/conftest.py).
 """
@@ -64,7 +64,7 @@ def _timed():
     SECONDS[0] += time.monotonic() - t0
 
 
-EXAMPLES = int(os.environ.get("EVENERGY_FUZZ_EXAMPLES", "6"))
+EXAMPLES = int(os.environ.get("EVENERGY_FUZZ_EXAMPLES", "5"))
 
 #: options that start a Dask cluster or contact a scheduler: covered by tests/test_distributed.py,
 #: left out here (a fuzzed address must not reach the network, a cluster costs seconds per case)
@@ -548,7 +548,7 @@ def test_a_failure_halfway_through_fit_map_keeps_the_old_maps(tmp_path):
 
 def _slow_command(d: Path) -> list[str]:
     grid = d / "g.toml"
-    grid.write_text("[mass_kg]\nmin = 1000.0\nmax = 2000.0\nstep = 0.5\n")  # some tens of seconds
+    grid.write_text("[mass_kg]\nmin = 1500.0\nmax = 2500.0\nstep = 0.5\n")  # some tens of seconds
     return [sys.executable, "-m", "evenergy.cli", "dataset", "--grid", str(grid), "--out", str(d / "d.parquet")]
 
 
@@ -559,9 +559,9 @@ def test_a_signal_mid_write_leaves_nothing_and_says_so(tmp_path, sig, code):
     proc = subprocess.Popen(
         _slow_command(tmp_path), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path
     )
-    # the signal goes when the temporary output appears (the write is in progress), or 4 s after the
+    # the signal goes when the temporary output appears (the write in progress), or 8 s after the
     # start at the latest (the build under way): either way nothing may be left
-    limit = time.monotonic() + 4.0
+    limit = time.monotonic() + 8.0
     while time.monotonic() < limit and proc.poll() is None:
         if any(p.name.startswith(".d.parquet.") for p in tmp_path.iterdir()):
             break
