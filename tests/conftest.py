@@ -14,10 +14,15 @@ A test whose requirement is missing is skipped with a reason that says what is m
 from __future__ import annotations
 
 import importlib.util
+import os
 import shutil
 from pathlib import Path
 
 import pytest
+
+# the one-line notice of a kernel compile (evenergy._util.numba_cache) stays out of the standard error that
+# the tests read (tests/cli/test_warmup.py checks the notice itself)
+os.environ.setdefault("EVENERGY_QUIET_COMPILE", "1")
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO_ROOT.parent / "shared" / "data"
