@@ -19,17 +19,21 @@ KERNEL_MODULES = (
 
 
 def _entry_kernels():
-    """The numba dispatchers of the kernel modules that are compiled as functions of their own (not inlined)."""
+    """The numba dispatchers of the kernel modules that Python calls: compiled as functions of their own (not
+    inlined) and not called from another compiled function (a callee's code is part of its caller's cache
+    entry, so loading the caller leaves the callee without a signature of its own)."""
     from numba.core.registry import CPUDispatcher
 
     found = {}
+    called = set()
     for name in KERNEL_MODULES:
         mod = importlib.import_module(name)
         for attr, value in vars(mod).items():
-            if isinstance(value, CPUDispatcher) and value.__module__ == name:
-                if value.targetoptions.get("inline", "never") == "never":
+            if isinstance(value, CPUDispatcher):
+                called.update(value.py_func.__code__.co_names)
+                if value.__module__ == name and value.targetoptions.get("inline", "never") == "never":
                     found[f"{name}.{attr}"] = value
-    return found
+    return {k: d for k, d in found.items() if k.rsplit(".", 1)[1] not in called}
 
 
 @pytest.mark.slow
