@@ -184,6 +184,76 @@ def road_force(v, a, f_r0, f_g, vp, sc):
     return f
 
 
+# per-call constants of the powertrain (``cc``), evaluated once per call by :func:`call_constants`
+(CC_ACCEPT, CC_LOSS_FLOOR, CC_N) = range(3)
+
+
+def call_constants(vp, loss, bat) -> np.ndarray:
+    """``cc`` of a call: the battery's charge acceptance (W) at the call's battery state ``bat`` and the
+    smallest motor loss of the map (W; the map's bilinear interpolation is clamped, so no loss the chain
+    looks up is below it)."""
+    return np.array([C.charge_acceptance(bat[B_SOC], bat[B_OCV], bat[B_RES], vp), min(float(np.min(loss)), 0.0)])
+
+
+@_jit
+def regen_bound(p_wheel, w_m, t_env, fade, vp, p_aux_const, cc):
+    """The regeneration capacity of :func:`evenergy.engine.chain.regen_capacity` before its charge limit,
+    ``cap0`` = min(regenerative torque and power limits, envelope) x fade (W at the shaft), and whether
+    the charge limit can change the braking split of a wheel power ``p_wheel`` (W).
+
+    The chain lowers cap0 to the shaft power whose electric output is the charge limit ``lim_e``
+    (acceptance + auxiliaries) only where cap0 > lim_e; that shaft power is a fixed point whose iterates
+    are lim_e + a looked-up loss, so it is at least lim_e + the map's smallest loss
+    ``cc[CC_LOSS_FLOOR]``. Where cap0 <= lim_e, or where the braking demand at the shaft is within that
+    bound, the split with cap0 is the chain's to the last bit (the same functions on the same operands);
+    elsewhere (the second value True) the chain's fixed point must run."""
+    cap = min(vp[C.VP_TREGEN] * w_m, vp[C.VP_PREGEN], t_env * w_m) * fade
+    lim_e = cc[CC_ACCEPT] + p_aux_const
+    return cap, (p_wheel < 0.0) & (cap > lim_e) & (p_wheel < -((lim_e + cc[CC_LOSS_FLOOR]) / vp[C.VP_ETA_TR]))
+
+
+@_jit
+def motor_drive(p_wheel, cap, vp):
+    """Shaft power (W) the motor carries for a wheel power ``p_wheel`` (W) given the regeneration
+    capacity ``cap`` (W at the shaft): the braking split and driveline of
+    :func:`evenergy.engine.chain.wheel_to_battery` (traction passes the split unchanged)."""
+    eta = vp[C.VP_ETA_TR]
+    p_drive, _ = C.split_braking(p_wheel, -C.wheel_power_from_shaft(-cap, eta))
+    return C.motor_shaft_power(p_drive, eta)
+
+
+@_jit
+def p_elec_cc(v, f, vp, loss, bat, p_aux_const, cc):
+    """:func:`p_elec_loss` with the call's constants ``cc`` (:func:`call_constants`): the chain's fixed
+    point only where :func:`regen_bound` says it can change the result."""
+    w_m, r_w, t_env, fade = C.motor_point(v, vp)
+    p_wheel = C.wheel_power(f, v)
+    cap, full = regen_bound(p_wheel, w_m, t_env, fade, vp, p_aux_const, cc)
+    if full:
+        cap = C.regen_capacity(w_m, r_w, t_env, fade, bat[B_SOC], bat[B_OCV], bat[B_RES], p_aux_const, vp, loss)
+    _, _, p_me = C.motor_from_shaft(motor_drive(p_wheel, cap, vp), w_m, r_w, vp, loss)
+    return p_me
+
+
+@_jit
+def p_elec_fast(v, f, vp, loss, p_aux_const, cc):
+    """:func:`p_elec_cc` without the fixed point: ``(p_me, full)``, p_me exact where ``full`` is False.
+    The braking quantities (envelope, fade, capacity) are evaluated for braking demands only."""
+    w_m = C.motor_speed(v, vp[C.VP_R], vp[C.VP_G])
+    r_w = 1.0 / w_m if w_m > 1e-6 else 0.0
+    p_wheel = C.wheel_power(f, v)
+    full = False
+    if p_wheel >= 0.0:
+        p_mm = C.traction_shaft_power(p_wheel, vp[C.VP_ETA_TR])
+    else:
+        t_env = C.max_torque(w_m, vp[C.VP_TMAX], vp[C.VP_PMAX], vp[C.VP_WMAX])
+        fade = C.regen_fade(v, vp[C.VP_FADE0], vp[C.VP_FADE1])
+        cap, full = regen_bound(p_wheel, w_m, t_env, fade, vp, p_aux_const, cc)
+        p_mm = motor_drive(p_wheel, cap, vp)
+    _, _, p_me = C.motor_from_shaft(p_mm, w_m, r_w, vp, loss)
+    return p_me, full
+
+
 @_jit
 def p_elec_loss(v, f, vp, loss, bat, p_aux_const):
     """Electric power of the motor (W, before the auxiliaries) for a wheel force f (N) at speed v (m/s):
@@ -197,14 +267,14 @@ def p_elec_loss(v, f, vp, loss, bat, p_aux_const):
 
 
 @njit(cache=True, nogil=True)
-def stop_energy(V, f_r0, f_g, vp, sc, loss, bat, p_aux_const):
+def stop_energy(V, f_r0, f_g, vp, sc, loss, bat, p_aux_const, cc):
     """Electric energy (J, before auxiliaries) of one stop at peak speed V: 0 -> V at the acceleration,
     V -> 0 at the deceleration, each integrated over speed (dt = dv / a), piecewise Gauss-Legendre
-    between the speeds where the regeneration limits change."""
+    between the speeds where the regeneration limits change. ``cc``: :func:`call_constants`."""
     if V <= 0.0:
         return 0.0
     r_g = vp[C.VP_R] / vp[C.VP_G]  # m/s per rad/s of motor
-    lim_e = C.charge_acceptance(bat[B_SOC], bat[B_OCV], bat[B_RES], vp) + p_aux_const
+    lim_e = cc[CC_ACCEPT] + p_aux_const
     bp = np.array(
         [
             0.0,
@@ -230,12 +300,12 @@ def stop_energy(V, f_r0, f_g, vp, sc, loss, bat, p_aux_const):
             for q in range(_GL8.shape[0]):
                 v = mid + half * _GL8[q, 0]
                 f = road_force(v, acc, f_r0, f_g, vp, sc)
-                e += half * _GL8[q, 1] * p_elec_loss(v, f, vp, loss, bat, p_aux_const) / abs(acc)
+                e += half * _GL8[q, 1] * p_elec_cc(v, f, vp, loss, bat, p_aux_const, cc) / abs(acc)
     return e
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _stop_table(vp, sc, loss, vmax_mps, gmin, gmax, bat):
+def _stop_table(vp, sc, loss, vmax_mps, gmin, gmax, bat, cc):
     nv = 161
     ng = max(2, int(np.ceil((gmax - gmin) / 0.004)) + 1)
     if gmax - gmin < 1e-9:
@@ -248,7 +318,7 @@ def _stop_table(vp, sc, loss, vmax_mps, gmin, gmax, bat):
     for k in prange(ng):
         f_r0, f_g = grade_loads(gmin + k * dg, sc)
         for j in range(nv):
-            tbl[k, j] = stop_energy(j * dv, f_r0, f_g, vp, sc, loss, bat, p_aux)
+            tbl[k, j] = stop_energy(j * dv, f_r0, f_g, vp, sc, loss, bat, p_aux, cc)
     tg = np.array([gmin, dg, 0.0, dv])
     return tbl, tg
 
@@ -256,24 +326,19 @@ def _stop_table(vp, sc, loss, vmax_mps, gmin, gmax, bat):
 def stop_table(vp, sc, loss, vmax_mps, gmin, gmax, bat=None):
     """Stop energy (J) on a uniform grid: rows grade (fraction), columns peak speed (m/s). The
     regeneration limit is offset by the auxiliaries at the call's temperature ``sc[SG_TEMP]``."""
-    return _stop_table(vp, sc, loss, vmax_mps, gmin, gmax, NO_BATTERY_STATE if bat is None else bat)
+    bat = NO_BATTERY_STATE if bat is None else bat
+    return _stop_table(vp, sc, loss, vmax_mps, gmin, gmax, bat, call_constants(vp, loss, bat))
 
 
 @_jit
-def _segment(i, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, braking):
-    """Energy (Wh) and duration (s) of segment i. With ``braking`` False, a segment whose cruise brakes
-    the wheels is not evaluated (energy returned as 0, flag 1): the traction-only form of the loop
-    carries no regeneration branch, which keeps it vectorized."""
-    n = L.shape[0]
-    acc = sc[SG_ACC]
-    dec = sc[SG_DEC]
-    kd = 0.5 / acc + 0.5 / dec
-    kt = 1.0 / acc + 1.0 / dec
+def _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg):
+    """Segment i up to its powertrain: cruise speed (m/s), the grade's rolling and grade forces (N), the
+    cruise time (s), the stops' energy (J), the auxiliaries' power (W) and the duration (s)."""
     v = V[i] * (1.0 / 3.6)
     g = Gp[i] * 0.01
     f_r0, f_g = grade_loads(g, sc)
-    paux = aux_power(T[i] if T.shape[0] == n else sc[SG_TEMP], sc)
-    ns = S[i] if S.shape[0] == n else 0.0
+    paux = aux_power(T[i] if hasT else sc[SG_TEMP], sc)
+    ns = S[i] if hasS else 0.0
     e_st = 0.0
     t_st = 0.0
     lc = L[i]
@@ -286,39 +351,34 @@ def _segment(i, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, braking):
             lc = lc - need
         e_st = ns * C.lookup2(tg[0], tg[1], tg[2], tg[3], tbl, g, v)
         t_st = ns * v * kt
-    f = road_force(v, 0.0, f_r0, f_g, vp, sc)
     tc = lc / v
-    idle = I[i] if I.shape[0] == n else ns * sc[SG_IDLE]
-    t = tc + t_st + idle
-    p_wheel = C.wheel_power(f, v)
-    flag = 0
-    if braking:
-        p_me = p_elec_loss(v, f, vp, loss, bat, paux)
-    elif p_wheel >= 0.0:
-        # wheel_to_battery in traction: nothing to split, the chain's driveline and motor
-        w_m = C.motor_speed(v, vp[C.VP_R], vp[C.VP_G])
-        p_mm = C.traction_shaft_power(p_wheel, vp[C.VP_ETA_TR])
-        _, _, p_me = C.motor_from_shaft(p_mm, w_m, 1.0 / w_m if w_m > 1e-6 else 0.0, vp, loss)
-    else:
-        p_me = 0.0
-        flag = 1
-    return (p_me * tc + e_st + paux * t) * (1.0 / 3600.0), t, flag
+    idle = I[i] if hasI else ns * sc[SG_IDLE]
+    return v, f_r0, f_g, tc, e_st, paux, tc + t_st + idle
 
 
 @njit(cache=True, nogil=True, parallel=True, fastmath=True)
-def _segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat):
+def _segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
     n = L.shape[0]
     out = np.empty((3, n))
-    brk = np.zeros(n, dtype=np.uint8)
-    for i in prange(n):  # segments that cruise in traction
-        ei, t, flag = _segment(i, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, False)
+    redo = np.zeros(n, dtype=np.uint8)
+    hasT = T.shape[0] == n
+    hasS = S.shape[0] == n
+    hasI = I.shape[0] == n
+    kd = 0.5 / sc[SG_ACC] + 0.5 / sc[SG_DEC]
+    kt = 1.0 / sc[SG_ACC] + 1.0 / sc[SG_DEC]
+    for i in prange(n):  # the fixed point of the regeneration capacity left out: no inner loop
+        v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
+        p_me, full = p_elec_fast(v, road_force(v, 0.0, f_r0, f_g, vp, sc), vp, loss, paux, cc)
+        ei = (p_me * tc + e_st + paux * t) * (1.0 / 3600.0)
         out[0, i] = ei
         out[1, i] = ei * 1000.0 / L[i] if L[i] > 0.0 else np.nan
         out[2, i] = t
-        brk[i] = flag
-    for i in prange(n):  # then those whose cruise brakes the wheels
-        if brk[i]:
-            ei, t, _ = _segment(i, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, True)
+        redo[i] = full
+    for i in prange(n):  # then the cruises whose regeneration the battery's charge limit may lower
+        if redo[i]:
+            v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
+            p_me = p_elec_cc(v, road_force(v, 0.0, f_r0, f_g, vp, sc), vp, loss, bat, paux, cc)
+            ei = (p_me * tc + e_st + paux * t) * (1.0 / 3600.0)
             out[0, i] = ei
             out[1, i] = ei * 1000.0 / L[i] if L[i] > 0.0 else np.nan
     return out
@@ -327,7 +387,125 @@ def _segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat):
 def segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat=None):
     """Rows of the result: energy (Wh), consumption (Wh/km, NaN for a zero length), duration (s). The
     cruise's regeneration limit is offset by the auxiliaries at the segment's temperature."""
-    return _segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, NO_BATTERY_STATE if bat is None else bat)
+    bat = NO_BATTERY_STATE if bat is None else bat
+    return _segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, call_constants(vp, loss, bat))
+
+
+# --- feasibility ------------------------------------------------------------------------------------
+
+#: bits of the feasibility flags of a segment
+FLAG_MOTOR, FLAG_BATTERY, FLAG_ADHESION = 1, 2, 4
+
+
+@_jit
+def _point_flags(v, f, paux, vp, sc, loss, bat, cc):
+    """Flags (FLAG_* bits) of one operating point (speed v, wheel force f) and the motor's electric power
+    (W) it asks (p_me) and can have (p_me_max, the motor envelope and the battery's discharge limits)."""
+    w_m, r_w, t_env, fade = C.motor_point(v, vp)
+    p_me = p_elec_cc(v, f, vp, loss, bat, paux, cc)
+    p_wheel = C.wheel_power(f, v)
+    p_mm = C.motor_shaft_power(p_wheel, vp[C.VP_ETA_TR])
+    t_m = p_mm * r_w
+    flags = 0
+    if C.motor_flag(w_m, t_m, t_env, p_mm, vp) > 0.0:
+        flags |= FLAG_MOTOR
+    if C.adhesion_flag(f, p_wheel, sc[SG_MASS], vp) > 0.0:
+        flags |= FLAG_ADHESION
+    ocv = bat[B_OCV]
+    res = bat[B_RES]
+    _, _, _, flag_b = C.battery_response(p_me + paux, ocv, res, vp)
+    if flag_b > 0.0:
+        flags |= FLAG_BATTERY
+    # the most the battery gives: its discharge power limit, the power at its discharge current limit and
+    # its maximum-power point OCV^2 / 4R; the most the motor gives: its envelope at this speed
+    i_dis = vp[C.VP_IDIS]
+    p_b_max = min(vp[C.VP_PDIS], (ocv - i_dis * res) * i_dis, ocv * ocv / (4.0 * res) if res > 0.0 else 1e30)
+    p_env = t_env * w_m
+    p_me_env = p_env + C.motor_loss(t_env, w_m, vp, loss)
+    return flags, p_me, min(p_me_env, p_b_max - paux)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _feasibility(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
+    n = L.shape[0]
+    flags = np.zeros(n, dtype=np.uint8)
+    e_lim = np.empty(n)
+    hasT = T.shape[0] == n
+    hasS = S.shape[0] == n
+    hasI = I.shape[0] == n
+    kd = 0.5 / sc[SG_ACC] + 0.5 / sc[SG_DEC]
+    kt = 1.0 / sc[SG_ACC] + 1.0 / sc[SG_DEC]
+    for i in prange(n):
+        v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
+        fl, p_me, p_max = _point_flags(v, road_force(v, 0.0, f_r0, f_g, vp, sc), paux, vp, sc, loss, bat, cc)
+        if hasS and S[i] > 0.0:
+            # start: force and speed both rise to the peak, the envelope falls: the peak is the worst point
+            fa, _, _ = _point_flags(v, road_force(v, sc[SG_ACC], f_r0, f_g, vp, sc), paux, vp, sc, loss, bat, cc)
+            # stop: the braking force is largest at standstill, where drag and the B v term vanish
+            fb, _, _ = _point_flags(1e-3, road_force(0.0, -sc[SG_DEC], f_r0, f_g, vp, sc), paux, vp, sc, loss, bat, cc)
+            fl |= fa | (fb & FLAG_ADHESION)
+        flags[i] = fl
+        e = (p_me * tc + e_st + paux * t) * (1.0 / 3600.0)
+        e_lim[i] = e - max(p_me - p_max, 0.0) * tc * (1.0 / 3600.0) if p_me > 0.0 else e
+    return flags, e_lim
+
+
+def feasibility(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat=None):
+    """Per segment: FLAG_* bits (motor envelope or speed, battery discharge power or current, adhesion;
+    at the cruise, at the peak of a start and, for adhesion, at the end of a stop) and the limited energy
+    (Wh): the cruise's motor power capped at the motor envelope and the battery's discharge limits over the
+    same cruise time (the stops as asked)."""
+    bat = NO_BATTERY_STATE if bat is None else bat
+    return _feasibility(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, call_constants(vp, loss, bat))
+
+
+# --- SOC along a route ----------------------------------------------------------------------------------
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _routes(order, starts, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bats, soc0, loss_floor):
+    """Segments in ``order`` (row numbers), route r being order[starts[r]:starts[r + 1]], each chained
+    from the cell SOC soc0[r]: the battery state (OCV, resistance, charge acceptance with its taper near a
+    full battery) at the SOC where the segment starts. Rows: energy (Wh), cell SOC at the start, at the end."""
+    n = L.shape[0]
+    out = np.empty((3, n))
+    hasT = T.shape[0] == n
+    hasS = S.shape[0] == n
+    hasI = I.shape[0] == n
+    kd = 0.5 / sc[SG_ACC] + 0.5 / sc[SG_DEC]
+    kt = 1.0 / sc[SG_ACC] + 1.0 / sc[SG_DEC]
+    nr = starts.shape[0] - 1
+    for r in prange(nr):
+        soc = soc0[r]
+        bat = np.empty(3)
+        cc = np.empty(CC_N)
+        cc[CC_LOSS_FLOOR] = loss_floor
+        for k in range(starts[r], starts[r + 1]):
+            i = order[k]
+            ocv, res = C.battery_state(soc, vp, bats, 0)
+            bat[B_SOC] = soc
+            bat[B_OCV] = ocv
+            bat[B_RES] = res
+            cc[CC_ACCEPT] = C.charge_acceptance(soc, ocv, res, vp)
+            v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
+            p_me = p_elec_cc(v, road_force(v, 0.0, f_r0, f_g, vp, sc), vp, loss, bat, paux, cc)
+            out[0, i] = (p_me * tc + e_st + paux * t) * (1.0 / 3600.0)
+            out[1, i] = soc
+            # charge drawn: the cruise at its terminal power, the stops and idling at their mean power
+            cur, _ = C.current_from_power(p_me + paux, ocv, res)
+            soc = C.soc_after(soc, cur, tc, vp)
+            t_rest = t - tc
+            if t_rest > 0.0:
+                cur, _ = C.current_from_power((e_st + paux * t_rest) / t_rest, ocv, res)
+                soc = C.soc_after(soc, cur, t_rest, vp)
+            out[2, i] = soc
+    return out
+
+
+def routes(order, starts, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bats, soc0):
+    """:func:`_routes`; ``bats`` the battery rows (:func:`evenergy.engine.chain.battery_rows`) at the
+    battery temperature, shaped (1, 2, n)."""
+    return _routes(order, starts, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bats, soc0, min(float(np.min(loss)), 0.0))
 
 
 # the kernels inline the engine's chain, the physics and the tables: their cache follows those sources
@@ -362,8 +540,21 @@ __all__ = [
     "aux_power",
     "grade_loads",
     "road_force",
+    "CC_ACCEPT",
+    "CC_LOSS_FLOOR",
+    "CC_N",
+    "call_constants",
+    "regen_bound",
+    "motor_drive",
+    "p_elec_cc",
+    "p_elec_fast",
     "p_elec_loss",
     "stop_energy",
     "stop_table",
     "segments",
+    "FLAG_MOTOR",
+    "FLAG_BATTERY",
+    "FLAG_ADHESION",
+    "feasibility",
+    "routes",
 ]
