@@ -70,11 +70,40 @@ def predict_cmd(
     partition_on: Optional[str] = typer.Option(
         None, "--partition-on", help="hive partition column of the output directory"
     ),
+    units: Optional[str] = typer.Option(
+        None,
+        "--units",
+        help="--segments: units of the length, speed and grade columns, e.g. length=miles,speed=mph,grade=decimal",
+    ),
+    export_table: Optional[Path] = typer.Option(
+        None,
+        "--export-table",
+        help="write the vehicle's segment consumption over speed x grade x temperature to this .parquet (routers)",
+    ),
 ) -> None:
     """Predict a trip's energy, consumption and SOC on arrival (or the energy of road segments)."""
     from evenergy import predict as P
-    from evenergy._util.io import read_table, write_table
+    from evenergy._util.io import write_table
 
+    if export_table is not None:
+        from evenergy.predict import segments as PS
+
+        if trip is not None or segments is not None:
+            raise EvEnergyError("predict: --export-table writes a vehicle's table, give no trip nor --segments")
+        t = PS.write_segment_energy_table(
+            vehicle,
+            export_table,
+            temp_c=temp_c,
+            payload_kg=payload_kg,
+            wind_mps=wind_mps,
+            surface=surface,
+            hvac=not no_hvac,
+        )
+        if as_json:
+            _print_json({"table": str(export_table), "rows": len(t), "units": t.attrs["units"]})
+        else:
+            typer.echo(f"segment table of {vehicle}: {len(t)} rows (speed x grade x temperature) -> {export_table}")
+        return
     if segments is not None:
         if trip is not None:
             raise EvEnergyError("predict: give a trip or --segments FILE, not both")
@@ -104,38 +133,24 @@ def predict_cmd(
                 )
             _print_distributed(s, as_json)
             return
-        table = read_table(segments)
-        res = P.predict_segments(
-            table,
+        _segments_in_process(
+            segments,
             vehicle,
-            temp_c=temp_c,
-            payload_kg=payload_kg,
-            wind_mps=wind_mps,
-            surface=surface,
-            hvac=not no_hvac,
-            interval=True,
-            confidence=confidence,
+            out,
+            as_json,
+            partition_rows,
+            units,
+            dict(
+                temp_c=temp_c,
+                payload_kg=payload_kg,
+                wind_mps=wind_mps,
+                surface=surface,
+                hvac=not no_hvac,
+                interval=True,
+                confidence=confidence,
+                soc0=_soc_frac("--soc", soc),
+            ),
         )
-        if out is not None:
-            write_table(pd_concat_columns(table, res), out)
-        info = {**P.segments_summary(table, res), "out": str(out) if out else None}
-        length_km = info["length_km"]
-        if as_json:
-            if out is None and len(res) <= 1000:
-                info["rows"] = res.to_dict(orient="records")
-            _print_json(info)
-        else:
-            if out is None:
-                cols = ["energy_wh", "consumption_wh_per_km", "duration_s"]
-                _table(
-                    f"{len(res)} segments",
-                    ["row", *cols],
-                    [[i + 1, *[float(res[c].iloc[i]) for c in cols]] for i in range(min(len(res), 50))],
-                )
-            typer.echo(
-                f"{info['segments']} segments, {length_km:.3f} km: {info['energy_kwh']:.3f} kWh "
-                f"[{info['interval_kwh'][0]:.3f}, {info['interval_kwh'][1]:.3f}]" + (f" -> {out}" if out else "")
-            )
         return
     if trip is None:
         raise EvEnergyError(
@@ -183,6 +198,140 @@ def predict_cmd(
         ["interval from", s["interval_source"]],
     ]
     _table(f"{s['vehicle']}: trip prediction", ["key", "value"], rows)
+
+
+def _parse_units(text: Optional[str]) -> Optional[dict]:
+    if not text:
+        return None
+    out = {}
+    for part in text.split(","):
+        k, sep, v = part.partition("=")
+        if not sep or not k.strip() or not v.strip():
+            raise EvEnergyError(f"--units: expected QUANTITY=UNIT[,...] (e.g. length=miles,speed=mph), found '{part}'")
+        out[k.strip()] = v.strip()
+    return out
+
+
+def _segments_in_process(
+    path: Path, vehicle: str, out: Optional[Path], as_json: bool, partition_rows: int, units, kw
+) -> None:
+    """``predict --segments`` in this process. A Parquet input is read ``partition_rows`` rows at a time
+    (pyarrow record batches) and a Parquet output written batch by batch; the stop-energy table spans the
+    speed and grade range of the whole file (read first, two columns), so the energies equal those of one
+    call on the whole table. The units of the input and output columns go to the Parquet schema metadata
+    (``evenergy.units``) and the JSON."""
+    import json
+
+    import numpy as np
+    import pandas as pd
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from evenergy import predict as P
+    from evenergy._util.io import atomic_path, read_table, write_table
+    from evenergy.predict import segments as PS
+
+    unit_map = _parse_units(units)
+    if partition_rows < 1:
+        raise EvEnergyError(f"--partition-rows: expected a row count >= 1, found {partition_rows}")
+    kw = {**kw, "units": unit_map}
+    if str(path).lower().endswith(".parquet") and Path(path).is_file():
+        try:
+            pf = pq.ParquetFile(path)
+        except (OSError, pa.ArrowException) as e:
+            raise EvEnergyError(f"{path}: not a readable Parquet file ({e})") from None
+        rng_cols = [c for c in pf.schema_arrow.names if PS.COLUMN_ALIASES.get(c, ("",))[0] in ("speed", "grade")]
+        rng = None
+        if rng_cols and pf.metadata.num_rows:
+            head, _ = PS.normalize_segments(pf.read(columns=rng_cols).to_pandas(), unit_map)
+            if {"speed_kmh", "grade_pct"} <= set(head.columns):
+                v = pd.to_numeric(head["speed_kmh"], errors="coerce")
+                g = pd.to_numeric(head["grade_pct"], errors="coerce")
+                if np.isfinite([v.max(), g.min(), g.max()]).all():
+                    rng = (float(v.max()), float(g.min()), float(g.max()))
+        batches: Any = (b.to_pandas() for b in pf.iter_batches(batch_size=partition_rows))
+    else:
+        rng = None
+        batches = iter([read_table(path)])
+    to_parquet = out is not None and str(out).lower().endswith(".parquet")
+    parts, lengths, kept, meta, offset = [], [], [], None, 0
+    with atomic_path(out) if out is not None and to_parquet else _null() as tmp:
+        writer = None
+        try:
+            for table in batches:
+                try:
+                    res = P.predict_segments(table, vehicle, table_range=rng, **kw)
+                except EvEnergyError as e:
+                    raise EvEnergyError(_shift_rows(str(e), offset)) from None
+                meta = res.attrs.get("units")
+                lengths.append(PS.normalize_segments(table, unit_map)[0]["length_m"].to_numpy(dtype=float))
+                both = pd_concat_columns(table, res)
+                if to_parquet:
+                    t = pa.Table.from_pandas(both, preserve_index=False)
+                    t = t.replace_schema_metadata(
+                        {**(t.schema.metadata or {}), b"evenergy.units": json.dumps(meta).encode()}
+                    )
+                    if writer is None:
+                        writer = pq.ParquetWriter(tmp, t.schema)
+                    writer.write_table(t)
+                elif out is not None:
+                    kept.append(both)
+                parts.append(res.reset_index(drop=True))
+                offset += len(table)
+            if to_parquet and writer is None:  # an empty input: an empty output with the result columns
+                empty = P.predict_segments(pf.schema_arrow.empty_table().to_pandas(), vehicle, **kw)
+                pq.write_table(pa.Table.from_pandas(empty, preserve_index=False), tmp)
+        finally:
+            if writer is not None:
+                writer.close()
+    if out is not None and not to_parquet:
+        write_table(pd.concat(kept, ignore_index=True), out)
+    res = (
+        pd.concat(parts, ignore_index=True)
+        if parts
+        else pd.DataFrame({"energy_wh": [], "consumption_wh_per_km": [], "duration_s": []})
+    )
+    table = pd.DataFrame({"length_m": np.concatenate(lengths) if lengths else np.zeros(0)})
+    info = {**P.segments_summary(table, res), "out": str(out) if out else None, "units": meta}
+    if "feasible" in res.columns:
+        info["infeasible_segments"] = int((~res["feasible"].astype(bool)).sum())
+    if "below_empty" in res.columns:
+        info["segments_below_empty"] = int(res["below_empty"].astype(bool).sum())
+    length_km = info["length_km"]
+    if as_json:
+        if out is None and len(res) <= 1000:
+            info["rows"] = res.to_dict(orient="records")
+        _print_json(info)
+        return
+    if out is None:
+        cols = ["energy_wh", "consumption_wh_per_km", "duration_s"]
+        _table(
+            f"{len(res)} segments",
+            ["row", *cols],
+            [[i + 1, *[float(res[c].iloc[i]) for c in cols]] for i in range(min(len(res), 50))],
+        )
+    extra = f"; {info['infeasible_segments']} beyond the powertrain's limits" if info.get("infeasible_segments") else ""
+    typer.echo(
+        f"{info['segments']} segments, {length_km:.3f} km: {info['energy_kwh']:.3f} kWh "
+        f"[{info['interval_kwh'][0]:.3f}, {info['interval_kwh'][1]:.3f}]" + extra + (f" -> {out}" if out else "")
+    )
+
+
+class _null:
+    def __enter__(self):
+        return None
+
+    def __exit__(self, *exc):
+        return False
+
+
+def _shift_rows(msg: str, offset: int) -> str:
+    """An error of one batch with its row number counted from the top of the file."""
+    import re
+
+    if not offset:
+        return msg
+    return re.sub(r"row (\d+)", lambda m: f"row {int(m.group(1)) + offset}", msg, count=1)
 
 
 def pd_concat_columns(left, right):

@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 
 from evenergy import bounds as B
-from evenergy.errors import SimulationError
+from evenergy.errors import EvEnergyError, SimulationError
 from evenergy.predict.conditions import (
     energy_interval,
     resolve_crr,
@@ -22,6 +22,107 @@ from evenergy.predict.conditions import (
 
 SEGMENT_COLUMNS = ("length_m", "speed_kmh", "grade_pct")
 SEGMENT_OPTIONAL = ("temp_c", "stops", "idle_s")
+ROUTE_COLUMNS = ("route_id", "seq")
+"""A route: the rows sharing a ``route_id``, driven in the order of ``seq`` (else in row order)."""
+
+MILE_M = 1609.344  # international mile (exact by definition)
+
+#: declared units: unit name -> (canonical column, factor to the canonical unit)
+UNITS = {
+    "length": {"m": 1.0, "km": 1000.0, "mi": MILE_M, "miles": MILE_M},
+    "speed": {"km/h": 1.0, "kmh": 1.0, "m/s": 3.6, "mps": 3.6, "mph": MILE_M / 1000.0},
+    "grade": {"%": 1.0, "percent": 1.0, "pct": 1.0, "decimal": 100.0, "dec": 100.0, "fraction": 100.0},
+}
+_CANON = {"length": "length_m", "speed": "speed_kmh", "grade": "grade_pct"}
+
+#: column aliases (RouteE Powertrain's link features among them) -> (quantity, unit)
+COLUMN_ALIASES = {
+    "length_m": ("length", "m"),
+    "length_km": ("length", "km"),
+    "miles": ("length", "miles"),
+    "length_mi": ("length", "mi"),
+    "distance_m": ("length", "m"),
+    "speed_kmh": ("speed", "km/h"),
+    "speed_mps": ("speed", "m/s"),
+    "speed_mph": ("speed", "mph"),
+    "mph": ("speed", "mph"),
+    "gpsspeed": ("speed", "mph"),
+    "grade_pct": ("grade", "%"),
+    "grade_percent": ("grade", "%"),
+    "grade": ("grade", "decimal"),
+    "grade_dec": ("grade", "decimal"),
+}
+
+#: units of the result columns
+RESULT_UNITS = {
+    "energy_wh": "Wh",
+    "consumption_wh_per_km": "Wh/km",
+    "duration_s": "s",
+    "energy_low_wh": "Wh",
+    "energy_high_wh": "Wh",
+    "energy_limited_wh": "Wh",
+    "feasible": "-",
+    "flag_motor": "-",
+    "flag_battery": "-",
+    "flag_adhesion": "-",
+    "soc_start": "- (displayed SOC, 0-1)",
+    "soc_end": "- (displayed SOC, 0-1)",
+    "below_empty": "-",
+}
+
+
+def normalize_segments(segments: pd.DataFrame, units: dict | None = None) -> tuple[pd.DataFrame, dict]:
+    """The segment table with its length, speed and grade in ``length_m``, ``speed_kmh``, ``grade_pct``,
+    and the input units it read them in.
+
+    A column is recognised by name (:data:`COLUMN_ALIASES`: ``miles``, ``speed_mph``, ``grade`` as a
+    decimal, ...); ``units`` declares the unit of the canonical or aliased column of a quantity, e.g.
+    ``{"length": "miles", "speed": "mph", "grade": "decimal"}`` (names in :data:`UNITS`). Two columns
+    for one quantity, or an unknown unit, are an error."""
+    units = dict(units or {})
+    for q, u in units.items():
+        if q not in UNITS:
+            raise SimulationError(f"segments: unknown quantity '{q}' in units, expected one of {', '.join(UNITS)}")
+        if u not in UNITS[q]:
+            raise SimulationError(f"segments: unknown {q} unit '{u}', expected one of {', '.join(UNITS[q])}")
+    found: dict[str, str] = {}
+    for c in segments.columns:
+        a = COLUMN_ALIASES.get(str(c))
+        if a is None:
+            continue
+        if a[0] in found:
+            raise SimulationError(f"segments: columns '{found[a[0]]}' and '{c}' both give the {a[0]}; keep one")
+        found[a[0]] = str(c)
+    if all(found.get(q) == _CANON[q] for q in _CANON) and not any(
+        units.get(q) not in (None, "m", "km/h", "%") for q in _CANON
+    ):
+        return segments, {_CANON[q]: COLUMN_ALIASES[_CANON[q]][1] for q in _CANON}
+    out = segments.copy(deep=False)
+    used = {}
+    for q, canon in _CANON.items():
+        c = found.get(q)
+        if c is None:
+            continue
+        unit = units.get(q, COLUMN_ALIASES[c][1])
+        f = UNITS[q][unit]
+        col = out[c]
+        if f != 1.0:
+            num = pd.to_numeric(col, errors="coerce")
+            bad = (num.isna() & col.notna()).to_numpy()
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise SimulationError(f"segments, row {i + 1}, column '{c}': expected a number, found {col.iloc[i]!r}")
+            col = num * f
+        if c != canon:
+            out = out.drop(columns=[c])
+        out[canon] = col
+        used[canon] = f"{unit} (column '{c}')"
+    return out, used
+
+
+def _check_segment_columns(segments: pd.DataFrame) -> None:
+    if not isinstance(segments, pd.DataFrame):
+        raise SimulationError(f"segments: expected a table (DataFrame), found {type(segments).__name__}")
 
 
 def predict_segments(
@@ -39,6 +140,11 @@ def predict_segments(
     interval: bool = False,
     confidence: float = 0.9,
     calibration=None,
+    units: dict | None = None,
+    flags: bool = True,
+    soc0: float = 1.0,
+    battery_temp_c: float | None = None,
+    table_range: tuple[float, float, float] | None = None,
 ) -> pd.DataFrame:
     """Energy of each road segment in one vectorized, compiled call.
 
@@ -82,30 +188,130 @@ def predict_segments(
         Level of that interval [-].
     calibration : str or pathlib.Path, optional
         A calibration sidecar whose residuals give the interval.
+    units : dict, optional
+        Declared units of the length, speed and grade columns, e.g. ``{"length": "miles", "speed":
+        "mph", "grade": "decimal"}`` (:data:`UNITS`). Aliased columns (:data:`COLUMN_ALIASES`: ``miles``,
+        ``speed_mph``, ``grade`` as a decimal, ...) carry their unit in their name. The units read are in
+        ``result.attrs["units"]``, with those of the result columns.
+    flags : bool
+        Also give the feasibility flags (``feasible``, ``flag_motor``, ``flag_battery``,
+        ``flag_adhesion``) and the limited energy ``energy_limited_wh`` [Wh] (:func:`segment_flags`).
+    soc0 : float
+        Displayed SOC [-] at the start of each route (a table with a ``route_id`` column).
+    battery_temp_c : float, optional
+        Battery temperature [degC] of the battery state (default 25 degC; for routes the ambient).
+    table_range : (float, float, float), optional
+        (max speed [km/h], min grade [%], max grade [%]) the stop-energy table must span: a call on one
+        part of a table gives the energies of the call on the whole when given the whole's range.
+
+    A ``vehicle`` column names the vehicle of each row (presets or vehicle files; ``vehicle`` is then the
+    default for empty cells). A ``route_id`` column chains the SOC along each route in the order of its
+    ``seq`` column (else row order) from ``soc0``: each segment is evaluated at the battery state where it
+    starts (OCV, resistance, charge acceptance with its taper near a full battery) and the result gains
+    ``soc_start``, ``soc_end`` [-] (displayed SOC) and ``below_empty``. The stop-energy table stays at the
+    call's battery state (the middle of the usable window).
 
     Returns
     -------
     pandas.DataFrame
         ``energy_wh`` [Wh], ``consumption_wh_per_km`` [Wh/km], ``duration_s`` [s] (and
-        ``energy_low_wh``, ``energy_high_wh`` [Wh] with ``interval=True``), one row per segment, same
-        index.
+        ``energy_low_wh``, ``energy_high_wh`` [Wh] with ``interval=True``; the flags and
+        ``energy_limited_wh`` [Wh] with ``flags=True``; ``soc_start``, ``soc_end``, ``below_empty`` for
+        routes), one row per segment, same index.
 
     Examples
     --------
     >>> import pandas as pd
     >>> from evenergy import predict_segments
     >>> road = pd.DataFrame({"length_m": [1000.0, 2000.0], "speed_kmh": [50.0, 90.0], "grade_pct": [0.0, 2.0]})
-    >>> predict_segments(road, "renault-zoe-q210").round(1)
+    >>> res = predict_segments(road, "renault-zoe-q210")
+    >>> res[["energy_wh", "consumption_wh_per_km", "duration_s"]].round(1)
        energy_wh  consumption_wh_per_km  duration_s
     0       93.7                   93.7        72.0
     1      472.7                  236.3        80.0
+    >>> bool(res["feasible"].all()), res.attrs["units"]["input"]["speed_kmh"]
+    (True, 'km/h')
     """
+    _check_segment_columns(segments)
+    segments, in_units = normalize_segments(segments, units)
+    kw = dict(
+        temp_c=temp_c,
+        payload_kg=payload_kg,
+        wind_mps=wind_mps,
+        surface=surface,
+        hvac=hvac,
+        accel_mps2=accel_mps2,
+        decel_mps2=decel_mps2,
+        stop_idle_s=stop_idle_s,
+        interval=interval,
+        confidence=confidence,
+        calibration=calibration,
+        flags=flags,
+        soc0=soc0,
+        battery_temp_c=battery_temp_c,
+        table_range=table_range,
+    )
+    if "vehicle" in segments.columns:
+        res = _by_vehicle(segments, vehicle, kw)
+    else:
+        res = _predict_one(segments, vehicle, **kw)
+    res.attrs["units"] = {"input": in_units, "output": {c: RESULT_UNITS[c] for c in res.columns if c in RESULT_UNITS}}
+    return res
+
+
+def _by_vehicle(segments: pd.DataFrame, default, kw) -> pd.DataFrame:
+    """One call per vehicle of the ``vehicle`` column, the results put back in row order."""
+    veh = segments["vehicle"]
+    names = veh.where(veh.notna() & (veh.astype(str) != ""), None)
+    if default is None and names.isna().any():
+        bad = int(np.argmax(names.isna().to_numpy()))
+        raise SimulationError(f"segments, row {bad + 1}, column 'vehicle': expected a vehicle name, found nothing")
+    names = names.fillna(default if isinstance(default, str) else "").astype(str).to_numpy()
+    pos = np.arange(len(segments))
+    parts = []
+    for name in pd.unique(names):
+        rows = pos[names == name]
+        sub = segments.iloc[rows].drop(columns=["vehicle"])
+        v = default if name == "" else name
+        try:
+            r = _predict_one(sub, v, **kw)
+        except EvEnergyError as e:
+            if name == "":
+                raise
+            raise SimulationError(f"segments, row {rows[0] + 1}, column 'vehicle' ({name}): {e}") from None
+        r = r.reset_index(drop=True)
+        r.index = rows
+        parts.append(r)
+    out = pd.concat(parts).sort_index()
+    out.index = segments.index
+    return out
+
+
+def _predict_one(
+    segments,
+    vehicle,
+    *,
+    temp_c,
+    payload_kg,
+    wind_mps,
+    surface,
+    hvac,
+    accel_mps2,
+    decel_mps2,
+    stop_idle_s,
+    interval,
+    confidence,
+    calibration,
+    flags,
+    soc0,
+    battery_temp_c,
+    table_range,
+) -> pd.DataFrame:
+    from evenergy.engine import chain as C
     from evenergy.engine.simulation import compile_vehicle
     from evenergy.predict import segment_kernels as SK
     from evenergy.vehicle.spec import load_vehicle
 
-    if not isinstance(segments, pd.DataFrame):
-        raise SimulationError(f"segments: expected a table (DataFrame), found {type(segments).__name__}")
     missing = [c for c in SEGMENT_COLUMNS if c not in segments.columns]
     if missing:
         raise SimulationError(
@@ -142,7 +348,7 @@ def predict_segments(
     T, S, I = col("temp_c"), col("stops"), col("idle_s")
     n = len(L)
     if n == 0:
-        return pd.DataFrame({"energy_wh": [], "consumption_wh_per_km": [], "duration_s": []})
+        return pd.DataFrame({"energy_wh": [], "consumption_wh_per_km": [], "duration_s": []}, index=segments.index)
     empty = np.zeros(0)
     code, row, gmin, gmax, vmax = SK.validate(
         L,
@@ -181,8 +387,14 @@ def predict_segments(
             float(temp_c),
         ]
     )
+    if table_range is not None:
+        vmax = max(vmax, float(table_range[0]))
+        gmin = min(gmin, float(table_range[1]) * 0.01)
+        gmax = max(gmax, float(table_range[2]) * 0.01)
     tbl, tg = _stop_table(cv, sc, vmax, gmin, gmax)
-    res = SK.segments(
+    t_batt = 25.0 if battery_temp_c is None else float(battery_temp_c)
+    bat = SK.battery_state(cv, t_batt_c=t_batt)
+    args = (
         L,
         V,
         Gp,
@@ -194,13 +406,55 @@ def predict_segments(
         cv.loss_map.loss_w,
         tbl,
         tg,
-        SK.battery_state(cv),
     )
+    res = SK.segments(*args, bat)
     out = {"energy_wh": res[0], "consumption_wh_per_km": res[1], "duration_s": res[2]}
+    if "route_id" in segments.columns:
+        B.check("soc0", soc0, where="segments")
+        order, starts = _route_order(segments)
+        t_r = float(temp_c) if battery_temp_c is None else t_batt
+        bats = C.battery_rows(cv.vp, t_r, cv.ocv_tbl, cv.r_tbl).reshape((1, 2, -1))
+        soc_c = np.full(len(starts) - 1, float(cv.cell_soc(soc0)))
+        rr = SK.routes(order, starts, *args, bats, soc_c)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out = {
+                "energy_wh": rr[0],
+                "consumption_wh_per_km": np.where(L > 0, rr[0] * 1000.0 / L, np.nan),
+                "duration_s": res[2],
+            }
+        out["soc_start"] = cv.displayed_soc(rr[1])
+        out["soc_end"] = cv.displayed_soc(rr[2])
+        out["below_empty"] = out["soc_end"] < 0.0
+    if flags:
+        fl, e_lim = SK.feasibility(*args, bat)
+        out["feasible"] = fl == 0
+        out["flag_motor"] = (fl & SK.FLAG_MOTOR) != 0
+        out["flag_battery"] = (fl & SK.FLAG_BATTERY) != 0
+        out["flag_adhesion"] = (fl & SK.FLAG_ADHESION) != 0
+        out["energy_limited_wh"] = e_lim if "route_id" not in segments.columns else e_lim - res[0] + out["energy_wh"]
     if interval:
         iv = energy_interval(spec, confidence, calibration)
-        out["energy_low_wh"], out["energy_high_wh"] = iv.apply(res[0])
+        out["energy_low_wh"], out["energy_high_wh"] = iv.apply(out["energy_wh"])
     return pd.DataFrame(out, index=segments.index, copy=False)
+
+
+def _route_order(segments: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """Row numbers route by route (routes in order of appearance, each in the order of ``seq`` or of the
+    rows) and where each route starts in them."""
+    rid = pd.factorize(segments["route_id"], use_na_sentinel=False)[0]
+    if "seq" in segments.columns:
+        seq = pd.to_numeric(segments["seq"], errors="coerce").to_numpy(dtype=np.float64)
+        if not np.isfinite(seq).all():
+            bad = int(np.argmax(~np.isfinite(seq)))
+            raise SimulationError(
+                f"segments, row {bad + 1}, column 'seq': expected a number, found {segments['seq'].iloc[bad]!r}"
+            )
+        order = np.lexsort((seq, rid))
+    else:
+        order = np.argsort(rid, kind="stable")
+    counts = np.bincount(rid)
+    starts = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    return order.astype(np.int64), starts
 
 
 def segments_summary(segments: pd.DataFrame, result: pd.DataFrame) -> dict:
@@ -241,6 +495,126 @@ def _stop_table(cv, sc, vmax_kmh, gmin, gmax):
             _TABLES.clear()
         hit = _TABLES[key] = SK.stop_table(cv.vp, sc, cv.loss_map.loss_w, vmax / 3.6, g0, g1, SK.battery_state(cv))
     return hit
+
+
+# ------------------------------------------------------------------------------------------------
+# a lookup table for routers
+
+TABLE_SPEEDS_KMH = tuple(float(round(5.0 * 1.05**k, 6)) for k in range(72))  # 5 ... 165 km/h, 5 % steps
+TABLE_GRADES_PCT = tuple(float(x) for x in np.round(np.arange(-20.0, 20.0 + 1e-9, 0.25), 6))
+TABLE_TEMPS_C = tuple(float(x) for x in np.arange(-30.0, 45.0 + 1e-9, 1.0))
+
+
+def segment_energy_table(
+    vehicle,
+    *,
+    speeds_kmh=TABLE_SPEEDS_KMH,
+    grades_pct=TABLE_GRADES_PCT,
+    temps_c=TABLE_TEMPS_C,
+    **conditions,
+) -> pd.DataFrame:
+    """A vehicle's segment consumption as a lookup table over speed x grade x temperature, for routers.
+
+    One row per grid node: ``speed_kmh`` [km/h], ``grade_pct`` [%], ``temp_c`` [degC] and
+    ``consumption_wh_per_km`` [Wh/km] at the battery terminals of a segment driven at constant speed
+    without stops (:func:`predict_segments` on 1 km; ``conditions`` are its keywords: payload_kg,
+    wind_mps, surface, hvac, ...). A router (RouteE Compass-like: an energy cost per link from the link's
+    speed, grade and the ambient temperature) interpolates it trilinearly (:func:`interpolate_segment_energy`)
+    and multiplies by the link length; on the default grid (speeds in 5 % steps, grades in 0.25 %, 1 degC)
+    that stays within 1 % of :func:`predict_segments` (tests/predict/test_segment_api.py). Stops and SOC
+    are not in the table: a router that needs them calls :func:`predict_segments`.
+
+    Examples
+    --------
+    >>> t = segment_energy_table("renault-zoe-q210", speeds_kmh=[50.0, 90.0], grades_pct=[0.0], temps_c=[20.0])
+    >>> t.round(1)
+       speed_kmh  grade_pct  temp_c  consumption_wh_per_km
+    0       50.0        0.0    20.0                   93.7
+    1       90.0        0.0    20.0                  140.6
+    """
+    s = np.asarray(speeds_kmh, dtype=float)
+    g = np.asarray(grades_pct, dtype=float)
+    t = np.asarray(temps_c, dtype=float)
+    for name, a in (("speeds_kmh", s), ("grades_pct", g), ("temps_c", t)):
+        if a.ndim != 1 or len(a) == 0 or np.any(np.diff(a) <= 0):
+            raise SimulationError(f"segment table: {name} must be a non-empty increasing list of numbers")
+    ss, gg, tt = np.meshgrid(s, g, t, indexing="ij")
+    seg = pd.DataFrame({"length_m": 1000.0, "speed_kmh": ss.ravel(), "grade_pct": gg.ravel(), "temp_c": tt.ravel()})
+    res = predict_segments(seg, vehicle, flags=False, **conditions)
+    out = seg.drop(columns=["length_m"])
+    out["consumption_wh_per_km"] = res["consumption_wh_per_km"].to_numpy()
+    out.attrs["units"] = {"speed_kmh": "km/h", "grade_pct": "%", "temp_c": "degC", "consumption_wh_per_km": "Wh/km"}
+    return out
+
+
+def write_segment_energy_table(vehicle, path, **kwargs) -> pd.DataFrame:
+    """:func:`segment_energy_table` written to Parquet, its schema metadata naming the vehicle, the
+    units, the grid and the interpolation (``evenergy.segment_table`` key, JSON)."""
+    import json
+    from pathlib import Path
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from evenergy._util.io import atomic_path
+    from evenergy.vehicle.spec import load_vehicle
+
+    path = Path(path)
+    if path.suffix.lower() != ".parquet":
+        raise SimulationError(
+            f"{path}: expected a .parquet file for the segment table, found '{path.suffix or 'no suffix'}'"
+        )
+    spec = load_vehicle(vehicle)
+    t = segment_energy_table(spec, **kwargs)
+    meta = {
+        "vehicle": spec.name,
+        "units": t.attrs["units"],
+        "axes": ["speed_kmh", "grade_pct", "temp_c"],
+        "interpolation": "trilinear on the grid, clamped at its edges",
+        "energy": "battery terminals, constant speed, no stops; Wh = consumption_wh_per_km x length_km",
+        "conditions": {k: v for k, v in kwargs.items() if k not in ("speeds_kmh", "grades_pct", "temps_c")},
+    }
+    tbl = pa.Table.from_pandas(t, preserve_index=False)
+    tbl = tbl.replace_schema_metadata(
+        {**(tbl.schema.metadata or {}), b"evenergy.segment_table": json.dumps(meta, default=str).encode()}
+    )
+    with atomic_path(path) as tmp:
+        pq.write_table(tbl, tmp)
+    return t
+
+
+def interpolate_segment_energy(table: pd.DataFrame, speed_kmh, grade_pct, temp_c) -> np.ndarray:
+    """Consumption [Wh/km] at (speed [km/h], grade [%], temperature [degC]) by trilinear interpolation
+    of a :func:`segment_energy_table` (clamped at the grid's edges)."""
+    axes = [np.unique(table[c].to_numpy()) for c in ("speed_kmh", "grade_pct", "temp_c")]
+    cube = (
+        table.sort_values(["speed_kmh", "grade_pct", "temp_c"])["consumption_wh_per_km"]
+        .to_numpy()
+        .reshape(tuple(len(a) for a in axes))
+    )
+    pts = [np.atleast_1d(np.asarray(x, dtype=float)) for x in (speed_kmh, grade_pct, temp_c)]
+    idx, frac = [], []
+    for a, x in zip(axes, pts):
+        x = np.clip(x, a[0], a[-1])
+        if len(a) == 1:
+            idx.append(np.zeros(len(x), dtype=int))
+            frac.append(np.zeros(len(x)))
+            continue
+        i = np.clip(np.searchsorted(a, x, side="right") - 1, 0, len(a) - 2)
+        idx.append(i)
+        frac.append((x - a[i]) / (a[i + 1] - a[i]))
+    out = np.zeros(np.broadcast_shapes(*(p.shape for p in pts)))
+    for di in (0, 1):
+        for dj in (0, 1):
+            for dk in (0, 1):
+                w = (
+                    (frac[0] if di else 1 - frac[0])
+                    * (frac[1] if dj else 1 - frac[1])
+                    * (frac[2] if dk else 1 - frac[2])
+                )
+                ii = [np.minimum(idx[m] + d, cube.shape[m] - 1) for m, d in enumerate((di, dj, dk))]
+                out = out + w * cube[ii[0], ii[1], ii[2]]
+    return out
 
 
 def segment_trace(
@@ -301,7 +675,19 @@ def segment_trace(
 __all__ = [
     "SEGMENT_COLUMNS",
     "SEGMENT_OPTIONAL",
+    "ROUTE_COLUMNS",
+    "UNITS",
+    "COLUMN_ALIASES",
+    "RESULT_UNITS",
+    "MILE_M",
+    "normalize_segments",
     "predict_segments",
     "segments_summary",
+    "TABLE_SPEEDS_KMH",
+    "TABLE_GRADES_PCT",
+    "TABLE_TEMPS_C",
+    "segment_energy_table",
+    "write_segment_energy_table",
+    "interpolate_segment_energy",
     "segment_trace",
 ]
