@@ -103,5 +103,5 @@ print({k: round(pred.summary[k], 3) for k in ("energy_kwh", "consumption_wh_per_
 route = route_from_table(pd.read_csv(DATA / "route.csv"), name="to the coast")
 chargers = read_chargers(DATA / "chargers.csv")
 plan = plan_route(car, route, chargers, soc0=0.6, min_arrival_soc=0.10, temp_c=5.0)
-print({k: round(float(v), 3) for k, v in plan.totals.items()})
+print({k: round(float(v), 3) for k, v in plan.totals.items() if isinstance(v, (int, float))})
 pd.DataFrame(plan.legs)

@@ -122,8 +122,11 @@ def test_charge_taper_near_a_full_battery_lowers_regeneration():
 
 
 def test_route_below_empty_is_flagged():
+    # 20 km at 120 km/h up 3 %: about 17 kW of drag, 14 kW of climb and 4 kW of rolling for 600 s, some
+    # 6 kWh at the wheels and 7 at the battery, a third of the Zoe's usable 21 kWh. From 50 % the first
+    # segment arrives with charge left, the second cannot.
     seg = pd.DataFrame({"length_m": [20000.0] * 4, "speed_kmh": 120.0, "grade_pct": 3.0, "route_id": 7})
-    r = P.predict_segments(seg, ZOE, soc0=0.3)
+    r = P.predict_segments(seg, ZOE, soc0=0.5)
     assert r["below_empty"].iloc[-1] and not r["below_empty"].iloc[0]
     assert np.all(np.diff(r["soc_end"].to_numpy()) < 0)
 

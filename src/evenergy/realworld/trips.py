@@ -32,7 +32,16 @@ import numpy as np
 import pandas as pd
 
 from evenergy._util.io import read_text_bounded
+from evenergy._util.progress import progress
 from evenergy.errors import EvEnergyError, LogFormatError
+from evenergy.realworld.logs.sessions import (
+    CHARGE_MIN_S,
+    CHARGE_POWER_W,
+    charging_runs,
+    duplicate_trips,
+    split_charging,
+    trip_name,
+)
 from evenergy.units import J_PER_KWH
 
 __all__ = [
@@ -145,29 +154,6 @@ class TripData:
         return float(np.sum(x[ok] * self.dt_s[ok]) / np.sum(self.dt_s[ok]))
 
 
-def progress(items, description: str, total: int | None = None):
-    """``items`` with a progress bar on standard error (rich), only when standard error is a terminal."""
-    import sys
-
-    items = list(items) if total is None else items
-    if not sys.stderr.isatty():
-        return items
-    from rich.console import Console
-    from rich.progress import track
-
-    return track(
-        items,
-        description=description,
-        total=total if total is not None else len(items),
-        console=Console(stderr=True),
-        transient=True,
-    )
-
-
-def _trip_name(df: pd.DataFrame) -> str:
-    return str(df.attrs.get("trip") or Path(str(df.attrs.get("source_file", "log"))).stem)
-
-
 def _where(df: pd.DataFrame) -> str:
     return str(df.attrs.get("source_file") or df.attrs.get("trip") or "log")
 
@@ -238,7 +224,7 @@ def load_trips(logs) -> list[pd.DataFrame]:
                     g.drop(columns="source_file", inplace=True)
             out.extend(_unique(parts, seen))
             continue
-        name = _trip_name(df)
+        name = trip_name(df)
         if name in seen:
             seen[name] += 1
             df = df.copy()
@@ -249,71 +235,6 @@ def load_trips(logs) -> list[pd.DataFrame]:
     if not out:
         raise LogFormatError("expected at least one log, found none")
     return out
-
-
-#: A charging session: the car standing (speed below 0.5 m/s) while the battery takes in more than
-#: this power [W] ...
-CHARGE_POWER_W = 1000.0
-#: ... for at least this long [s] (a regenerating stop lasts seconds, a charging stop minutes).
-CHARGE_MIN_S = 120.0
-
-
-def charging_runs(df: pd.DataFrame) -> list[tuple[int, int]]:
-    """Sample index ranges ``[i0, i1)`` of the charging sessions in a log (:data:`CHARGE_POWER_W`,
-    :data:`CHARGE_MIN_S`); short interruptions of up to 30 s inside a session are bridged."""
-    if "p_batt_w" not in df.columns or "speed_mps" not in df.columns or "time_s" not in df.columns:
-        return []
-    t = df["time_s"].to_numpy(dtype=float)
-    v = np.nan_to_num(df["speed_mps"].to_numpy(dtype=float))
-    p = df["p_batt_w"].to_numpy(dtype=float)
-    p = pd.Series(p).interpolate(limit_direction="both").to_numpy()
-    on = (v < 0.5) & (p < -CHARGE_POWER_W)
-    runs, i, n = [], 0, on.size
-    while i < n:
-        if not on[i]:
-            i += 1
-            continue
-        j = i
-        last = i
-        while j < n and (on[j] or t[j] - t[last] <= 30.0) and v[j] < 0.5:
-            if on[j]:
-                last = j
-            j += 1
-        if t[last] - t[i] >= CHARGE_MIN_S:
-            runs.append((i, last + 1))
-        i = last + 1
-    return runs
-
-
-def split_charging(df: pd.DataFrame) -> tuple[list[pd.DataFrame], list[dict[str, Any]]]:
-    """A log cut at its charging sessions: the drives (parts that move at least 100 m; named
-    ``<trip>/drive<k>`` when there are several) and one record per session (``trip``, ``start_s``,
-    ``duration_s``, ``energy_kwh`` taken in, negative)."""
-    runs = charging_runs(df)
-    if not runs:
-        return [df], []
-    name = _trip_name(df)
-    t = df["time_s"].to_numpy(dtype=float)
-    p = pd.Series(df["p_batt_w"].to_numpy(dtype=float)).interpolate(limit_direction="both").to_numpy()
-    sessions = []
-    for i0, i1 in runs:
-        e = float(np.trapezoid(p[i0:i1], t[i0:i1]) / J_PER_KWH)
-        sessions.append(
-            {"trip": name, "start_s": float(t[i0]), "duration_s": float(t[i1 - 1] - t[i0]), "energy_kwh": e}
-        )
-    cuts = [0] + [k for r in runs for k in r] + [len(df)]
-    parts = []
-    for a, b in zip(cuts[0::2], cuts[1::2]):
-        g = df.iloc[a:b]
-        if len(g) < 3:
-            continue
-        v = np.nan_to_num(g["speed_mps"].to_numpy(dtype=float))
-        tg = g["time_s"].to_numpy(dtype=float)
-        if np.trapezoid(v, tg) >= 100.0:
-            parts.append(g.reset_index(drop=True))
-    for k, g in enumerate(parts, 1):
-        g.attrs = dict(df.attrs, trip=name if len(parts) == 1 else f"{name}/drive{k}")
-    return parts, sessions
 
 
 def drives(frames: list[pd.DataFrame]) -> tuple[list[pd.DataFrame], dict[str, str]]:
@@ -330,50 +251,7 @@ def drives(frames: list[pd.DataFrame]) -> tuple[list[pd.DataFrame], dict[str, st
     dup = duplicate_trips(out)
     for name, kept in dup.items():
         excluded[name] = f"repeats the drive {kept} (overlapping time span or identical trace)"
-    return [d for d in out if _trip_name(d) not in dup], excluded
-
-
-def duplicate_trips(frames: list[pd.DataFrame]) -> dict[str, str]:
-    """Trips that repeat another: ``{name: name of the trip kept}``.
-
-    Two logs are the same drive when their time spans overlap by more than half of the shorter
-    (from each log's ``start_datetime`` and duration; the e-208 Car Scanner collection holds
-    ``*_100kmh-test`` files cut out of the matching ``*_za-pb-reference-04`` ones), or, without dates,
-    when their speed and battery-power traces are identical. The longer one is kept.
-    """
-    info = []
-    for df in frames:
-        t = df["time_s"].to_numpy(dtype=float) if "time_s" in df.columns else np.zeros(1)
-        dur = float(t[-1] - t[0]) if t.size else 0.0
-        start = df.attrs.get("start_datetime")
-        t0 = None
-        if start:
-            try:
-                t0 = pd.Timestamp(str(start)).tz_localize(None).timestamp()
-            except (ValueError, TypeError):
-                t0 = None
-        v = df["speed_mps"].to_numpy(dtype=float) if "speed_mps" in df.columns else np.zeros(0)
-        p = df["p_batt_w"].to_numpy(dtype=float) if "p_batt_w" in df.columns else np.zeros(0)
-        key = (v.size, round(float(np.nansum(v)), 3), round(float(np.nansum(p)), 0))
-        info.append((_trip_name(df), t0, dur, key))
-    out: dict[str, str] = {}
-    order = sorted(range(len(info)), key=lambda i: -info[i][2])  # longest first: the one kept
-    for a_pos, i in enumerate(order):
-        ni, ti, di, ki = info[i]
-        if ni in out:
-            continue
-        for j in order[a_pos + 1 :]:
-            nj, tj, dj, kj = info[j]
-            if nj in out:
-                continue
-            if ti is not None and tj is not None:
-                overlap = min(ti + di, tj + dj) - max(ti, tj)
-                same = overlap > 0.5 * min(di, dj) > 0
-            else:
-                same = ki == kj and ki[0] > 0
-            if same:
-                out[nj] = ni
-    return out
+    return [d for d in out if trip_name(d) not in dup], excluded
 
 
 def read_trip_table(path) -> list[pd.DataFrame] | None:
@@ -415,7 +293,7 @@ def read_trip_table(path) -> list[pd.DataFrame] | None:
 def _unique(frames: list[pd.DataFrame], seen: dict[str, int]) -> list[pd.DataFrame]:
     out = []
     for df in frames:
-        name = _trip_name(df)
+        name = trip_name(df)
         if name in seen:
             seen[name] += 1
             df.attrs = dict(df.attrs, trip=f"{name}#{seen[name]}")
@@ -544,7 +422,7 @@ def prepare_trip(
     from evenergy.realworld.logs import grade_from_elevation, resample_1hz, segment_modes
 
     check_log(df)
-    name = _trip_name(df)
+    name = trip_name(df)
     notes: list[str] = []
     t = df["time_s"].to_numpy(dtype=float)
     raw = df.copy()

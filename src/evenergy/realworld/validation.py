@@ -69,6 +69,7 @@ __all__ = [
     "simulate_trip",
     "trip_conditions",
     "validate",
+    "validate_chain",
     "write_report",
     # trip preparation (evenergy.realworld.trips)
     "MAX_LAG_S",
@@ -252,7 +253,7 @@ def validate(
     mech_source : str
         ``speed`` (grade from elevation), ``accelerometer`` (grade fused from elevation, accelerometer
         and speed), ``torque`` (the logged motor torque drives the motor; evaluated by the engine's
-        compiled step chain, :func:`evenergy.realworld.calibration.validate_chain`) or ``auto``.
+        compiled step chain, :func:`evenergy.realworld.validation.validate_chain`) or ``auto``.
 
     Returns
     -------
@@ -299,7 +300,7 @@ def validate(
             raise LogFormatError(
                 f"expected at least one drive in the logs, found none ({'; '.join(excluded.values())})"
             )
-        from evenergy.realworld.trips import progress
+        from evenergy._util.progress import progress
 
         items = [
             prepare_trip(df, spec, lag_s, window_m, mech_source=mech_source)
@@ -313,10 +314,10 @@ def validate(
         for t in trips
     }
     if mechs == {"torque"}:
-        from evenergy.realworld.calibration import torque_vehicle, validate_chain
+        from evenergy.realworld.model import torque_vehicle
 
         return validate_chain(trips, torque_vehicle(spec), temperature, "torque")
-    from evenergy.realworld.trips import progress
+    from evenergy._util.progress import progress
 
     rows, frames = [], {}
     for trip in progress(trips, "validating"):
@@ -456,7 +457,7 @@ def _trips_and_vehicle(logs, vehicle, source: str = "auto"):
         vehicle = hint
     spec = load_vehicle(vehicle)
     prep = "accelerometer" if source == "accelerometer" else "auto" if source == "auto" else "speed"
-    from evenergy.realworld.trips import progress
+    from evenergy._util.progress import progress
 
     trips = []
     for df in progress(frames, "preparing trips"):
@@ -672,3 +673,39 @@ def write_report(result: ValidationResult, vehicle, directory, trip: str | None 
     with atomic_path(d / "report.md") as tmp:
         tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return d / "report.md"
+
+
+def validate_chain(trips: Sequence[TripData], spec, temperature=None, mech_source: str = "torque") -> ValidationResult:
+    """Validation of ``spec`` on ``trips`` by the engine's compiled step chain over the bins (the path
+    of the logged torque, which the engine's speed trace cannot carry); the metrics of
+    :func:`evenergy.realworld.validation.validate`."""
+    from evenergy.realworld.model import _Stack, _stack_power
+
+    rows, frames = [], {}
+    for tr in trips:
+        st = _Stack.of([tr], spec, mech_source)
+        p = _stack_power(spec, st, None, temperature)
+        m = power_metrics(tr.p_batt_w, p, tr.dt_s, tr.mode)
+        rows.append(
+            {
+                "trip": tr.name,
+                **m,
+                "lag_s": tr.lag_s,
+                "distance_km": tr.distance_km,
+                "notes": list(tr.notes),
+                "source_file": tr.source_file,
+            }
+        )
+        frames[tr.name] = pd.DataFrame(
+            {
+                "time_s": tr.time_s[:-1],
+                "dt_s": tr.dt_s,
+                "p_batt_w": p,
+                "p_batt_measured_w": tr.p_batt_w,
+                "mode": tr.mode,
+            }
+        )
+    overall = overall_metrics(frames.values(), rows)
+    return ValidationResult(
+        spec.name, overall, rows, frames, {t.name: t for t in trips}, sorted({n for t in trips for n in t.notes})
+    )

@@ -193,13 +193,13 @@ def import_logs(
     a temporary name and renamed, so a failure leaves no partial output.
     """
     from evenergy._util.io import atomic_path
+    from evenergy._util.progress import progress
     from evenergy.realworld.logs.derive import add_derived, resample_1hz, summary
-    from evenergy.realworld.trips import duplicate_trips, split_charging
+    from evenergy.realworld.logs.sessions import duplicate_trips, split_charging
 
     period = period_s
     frames, rows, names = [], [], dict[str, int]()
     sessions: list[dict] = []
-    from evenergy.realworld.trips import progress
 
     for p in progress(paths, "importing logs"):
         df0 = read_log(p, format=format, column_map=column_map, current_sign=current_sign)
