@@ -624,7 +624,7 @@ def plan_route(
     SOC) is what the trip takes from it (the energy to put back at home to be where it started, 0 if it
     arrives fuller), ``home_energy_plug_kwh`` that over the vehicle's AC efficiency, ``home_cost`` it at
     ``home_price_per_kwh`` (default ``price_per_kwh``); ``trip_cost`` = the stops' ``cost`` + ``home_cost``
-    (None where a price is missing). The route's line in :meth:`RoutePlan.to_geojson` carries per point
+    (None where a price is missing). The route's line in ``RoutePlan.to_geojson`` carries per point
     (``coordinateProperties``): ``distance_km``, ``soc_pct``, ``energy_kwh`` (cumulative, detours
     included) and ``p_batt_kw`` (mean battery power of the section that starts there; the last point
     repeats the last section's).

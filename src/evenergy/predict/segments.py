@@ -75,9 +75,9 @@ def normalize_segments(segments: pd.DataFrame, units: dict | None = None) -> tup
     """The segment table with its length, speed and grade in ``length_m``, ``speed_kmh``, ``grade_pct``,
     and the input units it read them in.
 
-    A column is recognised by name (:data:`COLUMN_ALIASES`: ``miles``, ``speed_mph``, ``grade`` as a
+    A column is recognised by name (``COLUMN_ALIASES``: ``miles``, ``speed_mph``, ``grade`` as a
     decimal, ...); ``units`` declares the unit of the canonical or aliased column of a quantity, e.g.
-    ``{"length": "miles", "speed": "mph", "grade": "decimal"}`` (names in :data:`UNITS`). Two columns
+    ``{"length": "miles", "speed": "mph", "grade": "decimal"}`` (names in ``UNITS``). Two columns
     for one quantity, or an unknown unit, are an error."""
     units = dict(units or {})
     for q, u in units.items():
@@ -190,12 +190,12 @@ def predict_segments(
         A calibration sidecar whose residuals give the interval.
     units : dict, optional
         Declared units of the length, speed and grade columns, e.g. ``{"length": "miles", "speed":
-        "mph", "grade": "decimal"}`` (:data:`UNITS`). Aliased columns (:data:`COLUMN_ALIASES`: ``miles``,
+        "mph", "grade": "decimal"}`` (``UNITS``). Aliased columns (``COLUMN_ALIASES``: ``miles``,
         ``speed_mph``, ``grade`` as a decimal, ...) carry their unit in their name. The units read are in
         ``result.attrs["units"]``, with those of the result columns.
     flags : bool
         Also give the feasibility flags (``feasible``, ``flag_motor``, ``flag_battery``,
-        ``flag_adhesion``) and the limited energy ``energy_limited_wh`` [Wh] (:func:`segment_flags`).
+        ``flag_adhesion``) and the limited energy ``energy_limited_wh`` [Wh] (``segment_flags``).
     soc0 : float
         Displayed SOC [-] at the start of each route (a table with a ``route_id`` column).
     battery_temp_c : float, optional

@@ -16,7 +16,7 @@ Energy at the plug and cost
 ---------------------------
 ``energy_kwh`` is the energy at the battery terminals. ``energy_plug_kwh`` is what the grid delivers to
 put it back: ``energy_kwh / efficiency`` with the vehicle's ``charging_ac_efficiency`` (home, the default)
-or ``charging_dc_efficiency`` (``charge_mode="dc"``), :func:`evenergy.predict.charging.plug_energy`;
+or ``charging_dc_efficiency`` (``charge_mode="dc"``), ``evenergy.predict.charging.plug_energy``;
 ``cost`` is ``energy_plug_kwh x price_per_kwh``. A trip that gains energy costs nothing (0 kWh at the plug).
 :func:`evenergy.predict.geojson.trip_geojson` writes a trip with coordinates as GeoJSON.
 
@@ -158,7 +158,7 @@ def predict_trip(
         Price of the energy at the plug [currency/kWh]: ``cost`` = ``energy_plug_kwh`` x price.
     charge_mode : str
         ``"ac"`` (home, the default) or ``"dc"``: the charger efficiency that turns the battery energy
-        into the energy at the plug that puts it back (:func:`evenergy.predict.charging.plug_energy`).
+        into the energy at the plug that puts it back (``evenergy.predict.charging.plug_energy``).
 
     Returns
     -------

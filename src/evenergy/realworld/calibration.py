@@ -41,7 +41,7 @@ the same training trips and scored on the same validation trips for comparison.
 **Mechanical power** (``mech_source``): from speed and the elevation's grade (default), with the grade
 fused from elevation, accelerometer and speed (:mod:`evenergy.realworld.grade`), or from the logged motor
 torque (:func:`torque_inputs`: the chain then carries the logged shaft power, and the road load, the
-driveline and the braking split leave the fit, :data:`TORQUE_FIXED`).
+driveline and the braking split leave the fit, ``TORQUE_FIXED``).
 
 **HVAC without a heater signal.** Where the training logs carry no heater or A/C power, the 12 V load
 and the HVAC slopes come from the standing battery power against ambient temperature
@@ -999,7 +999,7 @@ def calibrate(
     mech_source : str
         Mechanical power from ``speed`` (and the elevation's grade), the ``accelerometer`` (grade fused
         from elevation, accelerometer and speed), the logged motor ``torque`` (the road load and the
-        braking split then leave the fit, :data:`TORQUE_FIXED`), or ``auto`` (torque, else
+        braking split then leave the fit, ``TORQUE_FIXED``), or ``auto`` (torque, else
         accelerometer, else speed, by what the logs carry).
 
     Returns

@@ -253,7 +253,7 @@ def validate(
     mech_source : str
         ``speed`` (grade from elevation), ``accelerometer`` (grade fused from elevation, accelerometer
         and speed), ``torque`` (the logged motor torque drives the motor; evaluated by the engine's
-        compiled step chain, :func:`evenergy.realworld.validation.validate_chain`) or ``auto``.
+        compiled step chain, ``validate_chain``) or ``auto``.
 
     Returns
     -------
