@@ -37,6 +37,7 @@ import time
 import typing
 from collections import Counter
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 import pandas as pd
@@ -375,10 +376,25 @@ def test_fuzz_command(command, draws):
         ws = _make_workspace(d)
         args, _ = _case_args(command, draws, ws, d)
         before = snapshot(d)
-        code, out, err = invoke(args)
+        with _no_serving():
+            code, out, err = invoke(args)
         after = snapshot(d)
         outcome = check_outcome(args, code, out, err, before, after, _outputs_of(args, d))
         CASES[(command, outcome)] += 1
+
+
+@contextlib.contextmanager
+def _no_serving():
+    """``serve`` with options it accepts returns at once instead of serving until stopped (the fuzz is
+    about the options; tests/web drives the running server)."""
+    try:
+        import uvicorn
+    except ImportError:
+        yield
+        return
+    served = []
+    with mock.patch.object(uvicorn, "run", lambda app, **kw: served.append(kw)):
+        yield
 
 
 # ------------------------------------------------------------------------------------------------
