@@ -57,10 +57,12 @@ def _route_points():
     return np.array([[float(a), float(b), float(c)] for a, b, c in pts])
 
 
-def _haversine_km(lat, lon):
-    la, lo = np.radians(lat), np.radians(lon)
-    h = np.sin(np.diff(la) / 2) ** 2 + np.cos(la[:-1]) * np.cos(la[1:]) * np.sin(np.diff(lo) / 2) ** 2
-    return float(np.sum(2 * R_EARTH * np.arcsin(np.sqrt(h)))) / 1000.0
+def _geodesic_km(lat, lon):
+    """Length of the polyline on the WGS84 ellipsoid (GeographicLib, as the route readers measure it)."""
+    from geographiclib.geodesic import Geodesic
+
+    g = Geodesic.WGS84
+    return sum(g.Inverse(lat[i], lon[i], lat[i + 1], lon[i + 1])["s12"] for i in range(len(lat) - 1)) / 1000.0
 
 
 def _one_json_error(r, status: int) -> str:
@@ -120,7 +122,7 @@ def test_route_prediction_plan_and_downloads_on_a_preset(client, root):
     info = r.json()["route"]
     pts = _route_points()
     # length: the great-circle sum over the points, by hand; the climb: the sum of the rises of <ele>
-    assert info["length_km"] == pytest.approx(_haversine_km(pts[:, 0], pts[:, 1]), rel=1e-9)
+    assert info["length_km"] == pytest.approx(_geodesic_km(pts[:, 0], pts[:, 1]), rel=1e-9)
     assert info["climb_m"] == pytest.approx(float(np.sum(np.maximum(np.diff(pts[:, 2]), 0))), abs=1e-6)
     assert info["duration_s"] == pytest.approx(info["length_km"] / 60 * 3600, rel=0.05)  # 60 km/h, ramps
 
@@ -197,7 +199,7 @@ def test_geojson_route_is_the_same_route_as_its_gpx(client):
     assert r.status_code == 200, r.text
     info = r.json()["route"]
     assert info["points"] == len(pts)
-    assert info["length_km"] == pytest.approx(_haversine_km(pts[:, 0], pts[:, 1]), rel=1e-9)
+    assert info["length_km"] == pytest.approx(_geodesic_km(pts[:, 0], pts[:, 1]), rel=1e-9)
     assert info["climb_m"] == pytest.approx(float(np.sum(np.maximum(np.diff(pts[:, 2]), 0))), abs=0.01)
     bad = {"type": "LineString", "coordinates": [[11.4, 48.1], [11.5, 95.0]]}
     msg = _one_json_error(client.post("/api/route", files={"file": ("bad.geojson", json.dumps(bad).encode())}), 400)
