@@ -209,6 +209,7 @@ def _baseline(command: str, ws: dict[str, Path], d: Path) -> dict[str, list[str]
         "import": "i.parquet",
         "calibrate": "c.toml",
         "vehicle new": "v.toml",
+        "vehicle import fastsim": "v.toml",
         "fit map": "maps",
     }.get(command, "out.csv")
     base = {
@@ -234,6 +235,8 @@ def _baseline(command: str, ws: dict[str, Path], d: Path) -> dict[str, list[str]
         base["name"] = [str(ws["trip"])]
     elif command == "vehicle new":
         base["name"] = ["--name", "Car"]
+    elif command == "vehicle import fastsim":
+        base["source"] = [str(REPO / "tests" / "data" / "fastsim" / "tiny_bev.yaml")]
     return base
 
 
