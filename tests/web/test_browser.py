@@ -112,7 +112,7 @@ def test_upload_calibrate_route_plan_in_chromium(server, browser):
     # 2. the route and the prediction
     by_id("route-file").send_keys(str(DATA / "route_30km.gpx"))
     by_id("route-upload").click()
-    _wait(drv, lambda: "29.8 km" in by_id("route-info").text, 120, "the route")
+    _wait(drv, lambda: "29.9 km" in by_id("route-info").text, 120, "the route")  # 29.87 km on WGS84
     soc = by_id("soc")
     soc.clear()
     soc.send_keys("30")
