@@ -55,8 +55,12 @@ def tum_no_hvac():
 
 @pytest.fixture(scope="module")
 def e208():
+    from evenergy.realworld.logs.sessions import trip_name
+    from evenergy.realworld.trips import drives, load_trips
+
     files = sorted(E208.glob("*.csv"))
-    names = [p.stem for p in files]
+    # split by drive: the drives calibrate keeps (charging sessions cut out, repeated drives left out)
+    names = [trip_name(df) for df in drives(load_trips(files))[0]]
     return calibrate(files, "peugeot-e208", train=names[0::2], validate_on=names[1::2])
 
 
