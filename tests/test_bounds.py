@@ -76,8 +76,11 @@ def test_every_validator_uses_the_table(monkeypatch):
         predict_segments(seg, ZOE)
     monkeypatch.setitem(BOUNDS, "grade_pct", bounds.Bound(-5.0, 5.0, "%", "a segment grade"))
     seg = pd.DataFrame({"length_m": [100.0], "speed_kmh": [50.0], "grade_pct": [6.0]})
-    with pytest.raises(SimulationError, match=r"row 1, column 'grade_pct': expected a segment grade within \+-5 %"):
+    # the default ambient 20 C is outside the narrowed temperature table, and is refused as such
+    with pytest.raises(SimulationError, match=r"segments 'temp_c': expected .*\[-10, 15\] C, found 20 C"):
         predict_segments(seg, ZOE)
+    with pytest.raises(SimulationError, match=r"row 1, column 'grade_pct': expected a segment grade within \+-5 %"):
+        predict_segments(seg, ZOE, temp_c=5.0)
 
 
 def test_grid_reads_the_same_bounds():

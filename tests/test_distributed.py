@@ -296,7 +296,10 @@ def test_validate_over_logs_same_as_in_process(client):
     ref = validate(logs, "bmw-i3-60ah")
     got = DX.validate_distributed(logs, "bmw-i3-60ah", client=client, numba_threads=1)
     assert [r["trip"] for r in got.trips] == [r["trip"] for r in ref.trips]
-    assert got.trips[2]["trip"].endswith("#2")  # the same file twice: named as in-process
+    # the same file twice: the repeat is named as in-process (#2) and left out as a repeated drive
+    assert [r["trip"] for r in got.trips] == ["TripA03", "TripB20"]
+    assert any(n.startswith("left out TripA03#2: repeats the drive TripA03") for n in got.notes)
+    assert any(n.startswith("left out TripA03#2: repeats the drive TripA03") for n in ref.notes)
     assert got.trips == ref.trips
     assert got.overall == ref.overall
     exe = Path(sys.executable).with_name("evenergy")

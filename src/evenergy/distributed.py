@@ -953,9 +953,13 @@ def _segment_range(df):
 
 def _validate_one(path: str, vehicle, lag_s, window_m, numba_threads):
     _set_numba_threads(numba_threads)
+    from evenergy.realworld.logs.sessions import drive_key
+    from evenergy.realworld.trips import drives, load_trips
     from evenergy.realworld.validation import validate
 
-    return validate([path], vehicle, lag_s=lag_s, window_m=window_m)
+    # what the caller needs to find drives that repeat one in another file (in-process, validate finds them)
+    keys = [drive_key(df) for df in drives(load_trips([path]))[0]]
+    return validate([path], vehicle, lag_s=lag_s, window_m=window_m), keys
 
 
 def validate_distributed(
@@ -971,8 +975,9 @@ def validate_distributed(
     """:func:`evenergy.realworld.validation.validate` over many log files, one task per file, results gathered.
 
     Returns the same :class:`~evenergy.realworld.validation.ValidationResult` as the in-process call on the same
-    paths (trip names repeated across files get ``#2``, ``#3``... in the order of ``logs``; the overall
-    metrics are computed over all trips' samples). ``vehicle``: a preset name or a file path that the
+    paths (trip names repeated across files get ``#2``, ``#3``... in the order of ``logs``, a drive that
+    repeats one of another file is left out and noted; the overall metrics are computed over all trips'
+    samples). ``vehicle``: a preset name or a file path that the
     workers can read (the calibration sidecar beside it is read there).
     """
     import dataclasses
@@ -999,12 +1004,24 @@ def validate_distributed(
         except BaseException:
             c.cancel(futures)
             raise
-    rows, frames, trips, notes, seen = [], {}, {}, set(), dict[str, int]()
-    for res in results:
+    from evenergy.realworld.logs.sessions import repeat_reason, repeated_drives
+
+    seen: dict[str, int] = {}
+    renamed = []  # per file: {the worker's trip name: the name across all files}
+    for _res, keys in results:
+        names = {}
+        for key in keys:
+            seen[key[0]] = seen.get(key[0], 0) + 1
+            names[key[0]] = key[0] if seen[key[0]] == 1 else f"{key[0]}#{seen[key[0]]}"
+        renamed.append(names)
+    dup = repeated_drives([(n[k[0]], *k[1:]) for n, (_r, keys) in zip(renamed, results) for k in keys])
+    rows, frames, trips, notes = [], {}, {}, {f"left out {k}: {repeat_reason(v)}" for k, v in dup.items()}
+    for (res, _keys), names in zip(results, renamed):
         for row in res.trips:
             name = row["trip"]
-            seen[name] = seen.get(name, 0) + 1
-            new = name if seen[name] == 1 else f"{name}#{seen[name]}"
+            new = names.get(name, name)
+            if new in dup:
+                continue
             rows.append(dict(row, trip=new))
             frames[new] = res.timeseries[name]
             td = res.trip_data.get(name)
@@ -1012,7 +1029,7 @@ def validate_distributed(
                 trips[new] = td if new == name else dataclasses.replace(td, name=new)
         notes.update(res.notes)
     return ValidationResult(
-        results[0].vehicle, overall_metrics(frames.values(), rows), rows, frames, trips, sorted(notes)
+        results[0][0].vehicle, overall_metrics(frames.values(), rows), rows, frames, trips, sorted(notes)
     )
 
 

@@ -183,7 +183,7 @@ def test_tum_without_hvac_power_12v_load_is_physical(tum_no_hvac):
 @e208_only
 @pytest.mark.xfail(
     strict=True,
-    reason="measured median 12.66 % (target 5 %); the Car Scanner logs carry no elevation (the mountain reference drives run on a flat road: 2023-12-28 downhill +34 %), battery power and speed are read 1.2 s apart, and the standing power does not follow the ambient temperature (846-2355 W at 1-2 C), so the 12 V load is driven to 0 W (warned); largest 2023-12-27_14-43-17 +70 % (a 15 min drive)",
+    reason="measured median 11.19 % (target 5 %); the Car Scanner logs carry no elevation (the mountain reference drives run on a flat road: 2023-12-28 downhill +34 %), battery power and speed are read 1.2 s apart, and the standing power does not follow the ambient temperature (846-2355 W at 1-2 C), so the 12 V load is driven to 0 W (warned); largest 2023-12-27_14-43-17 +72 % (a 15 min drive)",
 )
 def test_e208_median_trip_error(e208):
     assert _val(e208)["trip_energy_median_abs_pct"] <= 5.0
@@ -192,7 +192,7 @@ def test_e208_median_trip_error(e208):
 @e208_only
 @pytest.mark.xfail(
     strict=True,
-    reason="measured max 70.4 % (target 12 %); the Car Scanner logs carry no elevation (the mountain reference drives run on a flat road: 2023-12-28 downhill +34 %), battery power and speed are read 1.2 s apart, and the standing power does not follow the ambient temperature (846-2355 W at 1-2 C), so the 12 V load is driven to 0 W (warned); largest 2023-12-27_14-43-17 +70 % (a 15 min drive)",
+    reason="measured max 71.8 % (target 12 %); the Car Scanner logs carry no elevation (the mountain reference drives run on a flat road: 2023-12-28 downhill +34 %), battery power and speed are read 1.2 s apart, and the standing power does not follow the ambient temperature (846-2355 W at 1-2 C), so the 12 V load is driven to 0 W (warned); largest 2023-12-27_14-43-17 +72 % (a 15 min drive)",
 )
 def test_e208_max_trip_error(e208):
     assert _val(e208)["trip_energy_max_abs_pct"] <= 12.0
@@ -211,10 +211,5 @@ def test_e208_every_parameter_at_a_bound_is_warned(e208):
 
 
 @e208_only
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured physics median 12.66 % against the baseline's 12.42 % (calibrate warns baseline_better); "
-    "the Car Scanner logs carry no elevation (the mountain reference drives run on a flat road: 2023-12-28 downhill +34 %), battery power and speed are read 1.2 s apart, and the standing power does not follow the ambient temperature (846-2355 W at 1-2 C), so the 12 V load is driven to 0 W (warned); largest 2023-12-27_14-43-17 +70 % (a 15 min drive)",
-)
 def test_e208_beats_baseline(e208):
     assert _val(e208)["trip_energy_median_abs_pct"] < _base(e208)["trip_energy_median_abs_pct"]

@@ -51,6 +51,7 @@ def _segments() -> None:
     segs = pd.DataFrame({"length_m": [100.0, 250.0], "speed_kmh": [50.0, 90.0], "grade_pct": [0.0, 2.0]})
     predict_segments(segs, VEHICLE)
     predict_segments(segs.assign(temp_c=[5.0, 30.0], stops=[1.0, 0.0], idle_s=[10.0, 0.0]), VEHICLE)
+    predict_segments(segs.assign(route_id=["a", "a"]), VEHICLE)  # the state-of-charge chain of a route
 
 
 def _dataset() -> None:

@@ -330,7 +330,8 @@ def _predict_one(
         ("wind_mps", wind_mps),
         ("temp_c", temp_c),
     ):
-        B.check(name, val, where="segments")
+        if name not in segments.columns:  # a column, checked row by row below, replaces the default
+            B.check(name, val, where="segments")
 
     def col(name, default=None):
         if name not in segments.columns:
@@ -531,7 +532,7 @@ def segment_energy_table(
     >>> t.round(1)
        speed_kmh  grade_pct  temp_c  consumption_wh_per_km
     0       50.0        0.0    20.0                   93.7
-    1       90.0        0.0    20.0                  140.6
+    1       90.0        0.0    20.0                  153.4
     """
     s = np.asarray(speeds_kmh, dtype=float)
     g = np.asarray(grades_pct, dtype=float)

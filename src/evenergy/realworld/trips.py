@@ -39,6 +39,7 @@ from evenergy.realworld.logs.sessions import (
     CHARGE_POWER_W,
     charging_runs,
     duplicate_trips,
+    repeat_reason,
     split_charging,
     trip_name,
 )
@@ -250,7 +251,7 @@ def drives(frames: list[pd.DataFrame]) -> tuple[list[pd.DataFrame], dict[str, st
         out.extend(parts)
     dup = duplicate_trips(out)
     for name, kept in dup.items():
-        excluded[name] = f"repeats the drive {kept} (overlapping time span or identical trace)"
+        excluded[name] = repeat_reason(kept)
     return [d for d in out if trip_name(d) not in dup], excluded
 
 

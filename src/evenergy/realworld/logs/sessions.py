@@ -86,29 +86,26 @@ def split_charging(df: pd.DataFrame) -> tuple[list[pd.DataFrame], list[dict[str,
     return parts, sessions
 
 
-def duplicate_trips(frames: list[pd.DataFrame]) -> dict[str, str]:
-    """Trips that repeat another: ``{name: name of the trip kept}``.
+def drive_key(df: pd.DataFrame) -> tuple:
+    """What :func:`repeated_drives` compares of one drive: ``(name, start [s since epoch] or None,
+    duration [s], (samples, sum of speed, sum of battery power))``; small, so that workers that read one
+    log each can send it to the process that compares them all."""
+    t = df["time_s"].to_numpy(dtype=float) if "time_s" in df.columns else np.zeros(1)
+    dur = float(t[-1] - t[0]) if t.size else 0.0
+    start = df.attrs.get("start_datetime")
+    t0 = None
+    if start:
+        try:
+            t0 = pd.Timestamp(str(start)).tz_localize(None).timestamp()
+        except (ValueError, TypeError):
+            t0 = None
+    v = df["speed_mps"].to_numpy(dtype=float) if "speed_mps" in df.columns else np.zeros(0)
+    p = df["p_batt_w"].to_numpy(dtype=float) if "p_batt_w" in df.columns else np.zeros(0)
+    return trip_name(df), t0, dur, (v.size, round(float(np.nansum(v)), 3), round(float(np.nansum(p)), 0))
 
-    Two logs are the same drive when their time spans overlap by more than half of the shorter
-    (from each log's ``start_datetime`` and duration; the e-208 Car Scanner collection holds
-    ``*_100kmh-test`` files cut out of the matching ``*_za-pb-reference-04`` ones), or, without dates,
-    when their speed and battery-power traces are identical. The longer one is kept.
-    """
-    info = []
-    for df in frames:
-        t = df["time_s"].to_numpy(dtype=float) if "time_s" in df.columns else np.zeros(1)
-        dur = float(t[-1] - t[0]) if t.size else 0.0
-        start = df.attrs.get("start_datetime")
-        t0 = None
-        if start:
-            try:
-                t0 = pd.Timestamp(str(start)).tz_localize(None).timestamp()
-            except (ValueError, TypeError):
-                t0 = None
-        v = df["speed_mps"].to_numpy(dtype=float) if "speed_mps" in df.columns else np.zeros(0)
-        p = df["p_batt_w"].to_numpy(dtype=float) if "p_batt_w" in df.columns else np.zeros(0)
-        key = (v.size, round(float(np.nansum(v)), 3), round(float(np.nansum(p)), 0))
-        info.append((trip_name(df), t0, dur, key))
+
+def repeated_drives(info: list[tuple]) -> dict[str, str]:
+    """:func:`duplicate_trips` on the :func:`drive_key` of each drive."""
     out: dict[str, str] = {}
     order = sorted(range(len(info)), key=lambda i: -info[i][2])  # longest first: the one kept
     for a_pos, i in enumerate(order):
@@ -129,4 +126,30 @@ def duplicate_trips(frames: list[pd.DataFrame]) -> dict[str, str]:
     return out
 
 
-__all__ = ["CHARGE_MIN_S", "CHARGE_POWER_W", "charging_runs", "duplicate_trips", "split_charging", "trip_name"]
+def duplicate_trips(frames: list[pd.DataFrame]) -> dict[str, str]:
+    """Trips that repeat another: ``{name: name of the trip kept}``.
+
+    Two logs are the same drive when their time spans overlap by more than half of the shorter
+    (from each log's ``start_datetime`` and duration; the e-208 Car Scanner collection holds
+    ``*_100kmh-test`` files cut out of the matching ``*_za-pb-reference-04`` ones), or, without dates,
+    when their speed and battery-power traces are identical. The longer one is kept.
+    """
+    return repeated_drives([drive_key(df) for df in frames])
+
+
+def repeat_reason(kept: str) -> str:
+    """Why a repeated drive is left out (the note that names it)."""
+    return f"repeats the drive {kept} (overlapping time span or identical trace)"
+
+
+__all__ = [
+    "CHARGE_MIN_S",
+    "CHARGE_POWER_W",
+    "charging_runs",
+    "drive_key",
+    "duplicate_trips",
+    "repeat_reason",
+    "repeated_drives",
+    "split_charging",
+    "trip_name",
+]
