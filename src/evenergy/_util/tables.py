@@ -35,7 +35,7 @@ def interp2(xg: FloatArray, yg: FloatArray, z: FloatArray, x: ArrayLike, y: Arra
 
 
 @_inline
-def uniform_lookup2r(x0, rdx, y0, rdy, z, x, y):
+def uniform_lookup2r(x0: float, rdx: float, y0: float, rdy: float, z: FloatArray, x: float, y: float) -> float:
     """Bilinear interpolation of scalar ``(x, y)`` on the uniform grid ``x0 + i dx, y0 + j dy``, given
     the reciprocal steps ``rdx = 1/dx, rdy = 1/dy`` (no division per call). Clamped at the edges.
     Scalar-only, compiled: the engines call it in their per-step loops."""
@@ -65,6 +65,6 @@ def uniform_lookup2r(x0, rdx, y0, rdy, z, x, y):
 
 
 @_inline
-def uniform_lookup2(x0, dx, y0, dy, z, x, y):
+def uniform_lookup2(x0: float, dx: float, y0: float, dy: float, z: FloatArray, x: float, y: float) -> float:
     """:func:`uniform_lookup2r` given the grid steps themselves."""
     return uniform_lookup2r(x0, 1.0 / dx, y0, 1.0 / dy, z, x, y)

@@ -17,6 +17,8 @@ here; :func:`evenergy.engine.simulation.compile_vehicle` fills the parameter vec
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
+from typing import TYPE_CHECKING, ParamSpec, overload
 
 import numpy as np
 from numba import njit
@@ -25,29 +27,49 @@ from evenergy._util import tables
 from evenergy._util.numba_cache import drop_stale_cache, inlined_sources
 from evenergy.physics import battery, braking, driveline, dynamics, motor
 
+if TYPE_CHECKING:
+    from evenergy._util.typing import ArrayLike, BoolArray, FloatArray
+    from evenergy.physics.motor import LossMap
+    from evenergy.vehicle.spec import VehicleSpec
+
 _jit = njit(cache=True, nogil=True, inline="always")
 
-inertia_force = _jit(dynamics.inertia_force)
-aero_force = _jit(dynamics.aero_force)
-rolling_force = _jit(dynamics.rolling_force)
-grade_force = _jit(dynamics.grade_force)
-rolling_force_cos = _jit(dynamics.rolling_force_cos)
-grade_force_sin = _jit(dynamics.grade_force_sin)
-coast_down_force = _jit(dynamics.coast_down_force)
-slope_cos_sin = _jit(dynamics.slope_cos_sin)
-wheel_power = _jit(dynamics.wheel_power)
-regen_fade = _jit(braking.regen_fade)
-split_braking = _jit(braking.split_braking)
-max_braking_force = _jit(braking.max_braking_force)
-motor_speed = _jit(driveline.motor_speed)
-motor_shaft_power = _jit(driveline.motor_shaft_power)
-traction_shaft_power = _jit(driveline.traction_shaft_power)
-regen_shaft_power = _jit(driveline.regen_shaft_power)
-wheel_power_from_shaft = _jit(driveline.wheel_power_from_shaft)
-max_torque = _jit(motor.max_torque)
-current_from_power = _jit(battery.current_from_power)
-joule_loss = _jit(battery.joule_loss)
-terminal_voltage = _jit(battery.terminal_voltage)
+_P = ParamSpec("_P")
+
+
+@overload
+def _scalar(fn: Callable[_P, tuple[ArrayLike, bool | BoolArray]]) -> Callable[_P, tuple[float, bool]]: ...
+@overload
+def _scalar(fn: Callable[_P, tuple[ArrayLike, ArrayLike]]) -> Callable[_P, tuple[float, float]]: ...
+@overload
+def _scalar(fn: Callable[_P, ArrayLike]) -> Callable[_P, float]: ...
+def _scalar(fn: Callable[_P, object]) -> Callable[_P, object]:
+    """``_jit(fn)``, the physics function compiled and inlined, typed as the chain calls it: on scalars,
+    where the physics' float-or-array results are floats (the parameters keep the physics' types)."""
+    return _jit(fn)
+
+
+inertia_force = _scalar(dynamics.inertia_force)
+aero_force = _scalar(dynamics.aero_force)
+rolling_force = _scalar(dynamics.rolling_force)
+grade_force = _scalar(dynamics.grade_force)
+rolling_force_cos = _scalar(dynamics.rolling_force_cos)
+grade_force_sin = _scalar(dynamics.grade_force_sin)
+coast_down_force = _scalar(dynamics.coast_down_force)
+slope_cos_sin = _scalar(dynamics.slope_cos_sin)
+wheel_power = _scalar(dynamics.wheel_power)
+regen_fade = _scalar(braking.regen_fade)
+split_braking = _scalar(braking.split_braking)
+max_braking_force = _scalar(braking.max_braking_force)
+motor_speed = _scalar(driveline.motor_speed)
+motor_shaft_power = _scalar(driveline.motor_shaft_power)
+traction_shaft_power = _scalar(driveline.traction_shaft_power)
+regen_shaft_power = _scalar(driveline.regen_shaft_power)
+wheel_power_from_shaft = _scalar(driveline.wheel_power_from_shaft)
+max_torque = _scalar(motor.max_torque)
+current_from_power = _scalar(battery.current_from_power)
+joule_loss = _scalar(battery.joule_loss)
+terminal_voltage = _scalar(battery.terminal_voltage)
 lookup2 = tables.uniform_lookup2
 lookup2r = tables.uniform_lookup2r
 
@@ -206,7 +228,7 @@ S_DUR = SUM_COLUMNS.index("duration_s")
 
 
 @_jit
-def battery_rows(vp, t_batt, ocv_tbl, r_tbl):
+def battery_rows(vp: FloatArray, t_batt: float, ocv_tbl: FloatArray, r_tbl: FloatArray) -> FloatArray:
     """Pack OCV (row 0, V) and resistance (row 1, ohm) over the SOC grid at one battery temperature,
     from the cell tables of :func:`evenergy.engine.simulation.compile_vehicle` (eq. 4 and the Ns x Np pack)."""
     n = ocv_tbl.shape[1]
@@ -221,7 +243,7 @@ def battery_rows(vp, t_batt, ocv_tbl, r_tbl):
 
 
 @_jit
-def battery_state(soc, vp, bats, bi):
+def battery_state(soc: float, vp: FloatArray, bats: FloatArray, bi: int) -> tuple[float, float]:
     """Pack OCV (V) and resistance (ohm) at a cell SOC, linear on the uniform SOC grid of ``bats[bi]``
     (rows of :func:`battery_rows`)."""
     n = bats.shape[2]
@@ -241,14 +263,14 @@ def battery_state(soc, vp, bats, bi):
 
 
 @_jit
-def grade_loads(mass, crr, grade):
+def grade_loads(mass: float, crr: float, grade: float) -> tuple[float, float]:
     """Rolling force without its speed term (eq. 12) and grade force (eq. 13) on a grade (rad): the
     trigonometry of the chain, which the loops evaluate once per grade change."""
     return rolling_force(mass, crr, grade, 0.0, 0.0), grade_force(mass, grade)
 
 
 @_jit
-def slope_loads(mass, crr, slope):
+def slope_loads(mass: float, crr: float, slope: float) -> tuple[float, float]:
     """:func:`grade_loads` on a slope (rise over run) rather than an angle: the cosine and sine of the
     grade by :func:`evenergy.physics.dynamics.slope_cos_sin`, no trigonometry."""
     cos_g, sin_g = slope_cos_sin(slope)
@@ -256,7 +278,7 @@ def slope_loads(mass, crr, slope):
 
 
 @_jit
-def motor_point(v, vp):
+def motor_point(v: float, vp: FloatArray) -> tuple[float, float, float, float]:
     """Motor speed (rad/s) at a vehicle speed, its reciprocal (0 at standstill), the motor's torque
     envelope (eq. 3) and the regeneration fade at that speed: what depends on the speed alone."""
     w_m = motor_speed(v, vp[VP_R], vp[VP_G])
@@ -267,7 +289,9 @@ def motor_point(v, vp):
 
 
 @_jit
-def road_load(v, a, mass, wind, rho, f_r0, f_g, vp):
+def road_load(
+    v: float, a: float, mass: float, wind: float, rho: float, f_r0: float, f_g: float, vp: FloatArray
+) -> tuple[float, float, float, float]:
     """Forces the wheels must supply (eq. 9-13): inertia, drag, rolling (``f_r0`` of :func:`grade_loads`
     plus the coast-down B v term) and grade ``f_g``; returns ``(f_i, f_a, f_r, f_total)``."""
     f_i = inertia_force(mass, a, vp[VP_RMF])
@@ -277,7 +301,7 @@ def road_load(v, a, mass, wind, rho, f_r0, f_g, vp):
 
 
 @_jit
-def motor_loss(t_m, w_m, vp, loss_tbl):
+def motor_loss(t_m: float, w_m: float, vp: FloatArray, loss_tbl: FloatArray) -> float:
     """Motor-and-inverter loss (W) at a shaft torque and speed, from the uniform loss map; 0 at standstill."""
     if w_m > 1e-6:
         return lookup2r(vp[VP_T0], vp[VP_RDT], vp[VP_W0], vp[VP_RDW], loss_tbl, t_m, w_m)
@@ -285,16 +309,27 @@ def motor_loss(t_m, w_m, vp, loss_tbl):
 
 
 @_jit
-def charge_acceptance(soc, ocv, res, vp):
+def charge_acceptance(soc: float, ocv: float, res: float, vp: FloatArray) -> float:
     """Electric power (W, >= 0) the battery accepts: its charge power limit and the power of its charge
     current limit, P = (OCV + I R) I, tapering to zero over the last REGEN_TAPER_SOC below a full battery."""
     i_chg = vp[VP_ICHG]
     lim = min(vp[VP_PCHG], (ocv + i_chg * res) * i_chg)
-    return lim * min(max((vp[VP_SOC_MAX] - soc) * (1.0 / REGEN_TAPER_SOC), 0.0), 1.0)
+    return lim * min(max((vp[VP_SOC_MAX] - soc) * (1.0 / REGEN_TAPER_SOC), 0.0), 1.0)  # type: ignore[no-any-return]  # numpy types vp[i] as Any
 
 
 @_jit
-def regen_capacity(w_m, r_w, t_env, fade, soc, ocv, res, p_aux_const, vp, loss_tbl):
+def regen_capacity(
+    w_m: float,
+    r_w: float,
+    t_env: float,
+    fade: float,
+    soc: float,
+    ocv: float,
+    res: float,
+    p_aux_const: float,
+    vp: FloatArray,
+    loss_tbl: FloatArray,
+) -> float:
     """Regeneration capacity (W, >= 0) at the motor shaft: the regenerative torque and power limits,
     the motor envelope and the low-speed fade; then the battery's :func:`charge_acceptance` plus the
     auxiliaries' draw ``p_aux_const`` (they consume part of what the motor returns) as an electric
@@ -308,11 +343,13 @@ def regen_capacity(w_m, r_w, t_env, fade, soc, ocv, res, p_aux_const, vp, loss_t
             for _ in range(3):
                 p_m = lim_e + motor_loss(-p_m * r_w, w_m, vp, loss_tbl)
             cap = min(cap, p_m)
-    return cap
+    return cap  # type: ignore[no-any-return]  # numpy types vp[i] as Any
 
 
 @_jit
-def motor_electric(p_drive, w_m, r_w, vp, loss_tbl):
+def motor_electric(
+    p_drive: float, w_m: float, r_w: float, vp: FloatArray, loss_tbl: FloatArray
+) -> tuple[float, float, float, float]:
     """Driveline (eq. 7, both ways) and motor-and-inverter (eq. 3, loss map) from the wheel power the
     motor carries: returns ``(p_mm, t_m, loss_m, p_me)``, shaft power and torque, motor loss and the
     motor's electric power (W). In traction (``p_drive`` >= 0, nothing to split) this is all of
@@ -323,7 +360,9 @@ def motor_electric(p_drive, w_m, r_w, vp, loss_tbl):
 
 
 @_jit
-def motor_from_shaft(p_mm, w_m, r_w, vp, loss_tbl):
+def motor_from_shaft(
+    p_mm: float, w_m: float, r_w: float, vp: FloatArray, loss_tbl: FloatArray
+) -> tuple[float, float, float]:
     """Motor and inverter (eq. 3, loss map) at a shaft power: returns ``(t_m, loss_m, p_me)``, shaft
     torque, motor loss and the motor's electric power (W)."""
     t_m = p_mm * r_w  # driveline.motor_torque, with the reciprocal speed precomputed
@@ -332,7 +371,20 @@ def motor_from_shaft(p_mm, w_m, r_w, vp, loss_tbl):
 
 
 @_jit
-def wheel_to_battery(p_wheel, w_m, r_w, t_env, fade, soc, ocv, res, p_aux, p_aux_const, vp, loss_tbl):
+def wheel_to_battery(
+    p_wheel: float,
+    w_m: float,
+    r_w: float,
+    t_env: float,
+    fade: float,
+    soc: float,
+    ocv: float,
+    res: float,
+    p_aux: float,
+    p_aux_const: float,
+    vp: FloatArray,
+    loss_tbl: FloatArray,
+) -> tuple[float, float, float, float, float, float, float]:
     """From the wheels to the battery terminals: braking split (eq. 2), driveline both ways (eq. 7),
     motor and inverter (eq. 3, loss map), auxiliaries. Returns ``(p_drive, p_fric, p_mm, t_m, loss_m,
     p_me, p_b)``: the wheel power the motor carries, the friction brakes' power, the shaft power and
@@ -353,7 +405,7 @@ def wheel_to_battery(p_wheel, w_m, r_w, t_env, fade, soc, ocv, res, p_aux, p_aux
 
 
 @_jit
-def motor_flag(w_m, t_m, t_env, p_mm, vp):
+def motor_flag(w_m: float, t_m: float, t_env: float, p_mm: float, vp: FloatArray) -> float:
     """1.0 where the motor is beyond its maximum speed or its torque envelope, or asked to drive at
     standstill; else 0.0."""
     if w_m > vp[VP_WMAX] * 1.000001 or t_m > t_env * 1.000001 or (w_m <= 1e-6 and p_mm > 0.0):
@@ -362,7 +414,7 @@ def motor_flag(w_m, t_m, t_env, p_mm, vp):
 
 
 @_jit
-def adhesion_flag(f, p_wheel, mass, vp):
+def adhesion_flag(f: float, p_wheel: float, mass: float, vp: FloatArray) -> float:
     """1.0 where the force at the wheels, driving or braking, exceeds the adhesion limit (eq. 2)."""
     f_max = max_braking_force(mass, vp[VP_PHI])
     if (f > f_max) if p_wheel >= 0.0 else (-f > f_max):
@@ -371,7 +423,7 @@ def adhesion_flag(f, p_wheel, mass, vp):
 
 
 @_jit
-def battery_response(p_b, ocv, res, vp):
+def battery_response(p_b: float, ocv: float, res: float, vp: FloatArray) -> tuple[float, float, float, float]:
     """The pack's answer to a terminal power (eq. 4-5): current, Joule loss, terminal voltage, and 1.0
     where the demand is beyond the pack (no solution, discharge power or current limit)."""
     cur, feas = current_from_power(p_b, ocv, res)
@@ -382,13 +434,29 @@ def battery_response(p_b, ocv, res, vp):
 
 
 @_jit
-def soc_after(soc, cur, dt, vp):
+def soc_after(soc: float, cur: float, dt: float, vp: FloatArray) -> float:
     """Eq. 6 over a step (battery.soc_step), with the pack's reciprocal charge 1 / (3600 C) precomputed."""
-    return soc - cur * dt * vp[VP_RCAP]
+    return soc - cur * dt * vp[VP_RCAP]  # type: ignore[no-any-return]  # numpy types vp[i] as Any
 
 
 @_jit
-def accumulate(acc, ai, dt, p_wheel, p_drive, p_fric, p_mm, loss_m, p_me, p_aux, p_b, loss_b, flag_m, flag_a, flag_b):
+def accumulate(
+    acc: FloatArray,
+    ai: int,
+    dt: float,
+    p_wheel: float,
+    p_drive: float,
+    p_fric: float,
+    p_mm: float,
+    loss_m: float,
+    p_me: float,
+    p_aux: float,
+    p_b: float,
+    loss_b: float,
+    flag_m: float,
+    flag_a: float,
+    flag_b: float,
+) -> None:
     """Add a step's energies (J) and flags to row ``ai`` of a summary (SUM_COLUMNS order)."""
     acc[ai, S_EB] += p_b * dt
     acc[ai, S_ECHEM] += (p_b + loss_b) * dt
@@ -411,7 +479,7 @@ def accumulate(acc, ai, dt, p_wheel, p_drive, p_fric, p_mm, loss_m, p_me, p_aux,
 
 
 @_jit
-def initial_record(v, g, soc, ocv, vp, rec):
+def initial_record(v: float, g: float, soc: float, ocv: float, vp: FloatArray, rec: FloatArray) -> None:
     """Row 0 of a record: the state at the start, no energy exchanged yet."""
     for k in range(N_REC):
         rec[k] = 0.0
@@ -427,8 +495,28 @@ def initial_record(v, g, soc, ocv, vp, rec):
 
 @_jit
 def step_core(
-    v1, v, a, dt, w_m, r_w, t_env, fade, grade, f_r0, f_g, soc, vp, scen, si, loss_tbl, bats, bi, out, acc, ai
-):
+    v1: float,
+    v: float,
+    a: float,
+    dt: float,
+    w_m: float,
+    r_w: float,
+    t_env: float,
+    fade: float,
+    grade: float,
+    f_r0: float,
+    f_g: float,
+    soc: float,
+    vp: FloatArray,
+    scen: FloatArray,
+    si: int,
+    loss_tbl: FloatArray,
+    bats: FloatArray,
+    bi: int,
+    out: FloatArray,
+    acc: FloatArray,
+    ai: int,
+) -> float:
     """One step of the chain for a step of mean speed ``v``, acceleration ``a`` and end speed ``v1``
     over ``dt`` (s); returns the SOC at the end of the step.
 
@@ -485,7 +573,18 @@ def step_core(
 
 
 @_jit
-def step(v0, v1, dt, grade, soc, vp, sc, loss_tbl, bat, out):
+def step(
+    v0: float,
+    v1: float,
+    dt: float,
+    grade: float,
+    soc: float,
+    vp: FloatArray,
+    sc: FloatArray,
+    loss_tbl: FloatArray,
+    bat: FloatArray,
+    out: FloatArray,
+) -> float:
     """:func:`step_core` for a speed change v0 -> v1 over dt (s) of one scenario ``sc`` on ``grade``.
 
     Forces use the step's mean speed and its mean acceleration, so that the inertia energy of the step
@@ -508,7 +607,7 @@ def step(v0, v1, dt, grade, soc, vp, sc, loss_tbl, bat, out):
 # --- the parameter vector of a vehicle -----------------------------------------------------------------
 
 
-def vehicle_arrays(spec, loss_map) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def vehicle_arrays(spec: VehicleSpec, loss_map: LossMap) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Parameter vector ``vp`` and the cell OCV and resistance tables over (temperature, SOC) of a vehicle
     with a given motor loss map: what :func:`evenergy.engine.simulation.compile_vehicle` lays out, without
     building the loss map (the costly part) nor the vehicle's round trip through its JSON form. For the
@@ -564,7 +663,22 @@ def vehicle_arrays(spec, loss_map) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 @njit(cache=True, nogil=True)
-def battery_power_bins(v, a, grade, crr, rho, p_aux, p_aux_const, soc, t_batt, mass, vp, loss_tbl, ocv_tbl, r_tbl):
+def battery_power_bins(
+    v: FloatArray,
+    a: FloatArray,
+    grade: FloatArray,
+    crr: FloatArray,
+    rho: FloatArray,
+    p_aux: FloatArray,
+    p_aux_const: FloatArray,
+    soc: FloatArray,
+    t_batt: FloatArray,
+    mass: float,
+    vp: FloatArray,
+    loss_tbl: FloatArray,
+    ocv_tbl: FloatArray,
+    r_tbl: FloatArray,
+) -> FloatArray:
     """Battery terminal power (W) of :func:`step_core` for each of a set of steps (a log's 1 s bins).
 
     Per step: mean speed ``v`` (m/s), acceleration ``a`` (m/s^2), grade (rad), rolling-resistance

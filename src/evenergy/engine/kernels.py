@@ -10,6 +10,7 @@ summary vectors are the chain's, re-exported here.
 from __future__ import annotations
 
 import sys
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit, prange
@@ -99,6 +100,9 @@ from evenergy.engine.chain import (
     step_core,
 )
 from evenergy.physics import driver
+
+if TYPE_CHECKING:
+    from evenergy._util.typing import FloatArray
 
 __all__ = [  # the layouts and the step of the chain, and the engines' loops
     "N_REC",
@@ -197,7 +201,7 @@ _jit = njit(cache=True, nogil=True, inline="always")
 
 
 @_jit
-def trace_steps(time_s, speed, grade, vp):
+def trace_steps(time_s: FloatArray, speed: FloatArray, grade: FloatArray, vp: FloatArray) -> FloatArray:
     """Per-step quantities of a trace shared by every scenario (rows TR_*; column 0 unused): dt, mean
     speed, acceleration, mean grade, and :func:`chain.motor_point` at the mean speed."""
     n = time_s.shape[0]
@@ -218,7 +222,14 @@ def trace_steps(time_s, speed, grade, vp):
 
 
 @_jit
-def _one_scenario(vp, sc, ocv_tbl, r_tbl, acc, record):
+def _one_scenario(
+    vp: FloatArray,
+    sc: FloatArray,
+    ocv_tbl: FloatArray,
+    r_tbl: FloatArray,
+    acc: FloatArray,
+    record: bool,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     """Set-up of a single-scenario run: record buffer, battery rows, the scenario and its summary as
     one-row arrays for :func:`step_core` (summary zeroed)."""
     buf = np.zeros(N_REC if record else 0)
@@ -235,7 +246,19 @@ def _one_scenario(vp, sc, ocv_tbl, r_tbl, acc, record):
 
 
 @_jit
-def _run_backward_one(speed, grade0, tr, vp, sc, loss_tbl, ocv_tbl, r_tbl, acc, recs, record):
+def _run_backward_one(
+    speed: FloatArray,
+    grade0: float,
+    tr: FloatArray,
+    vp: FloatArray,
+    sc: FloatArray,
+    loss_tbl: FloatArray,
+    ocv_tbl: FloatArray,
+    r_tbl: FloatArray,
+    acc: FloatArray,
+    recs: FloatArray,
+    record: bool,
+) -> None:
     n = tr.shape[1]
     buf, bat, scen, bats, acc2 = _one_scenario(vp, sc, ocv_tbl, r_tbl, acc, record)
     soc = sc[SC_SOC0]
@@ -285,7 +308,7 @@ def _run_backward_one(speed, grade0, tr, vp, sc, loss_tbl, ocv_tbl, r_tbl, acc, 
 
 
 @_jit
-def _initial_record(v, g, soc, vp, bat, rec):
+def _initial_record(v: float, g: float, soc: float, vp: FloatArray, bat: FloatArray, rec: FloatArray) -> None:
     """Row 0 of a record: the state at the start, no energy exchanged yet."""
     ocv, _ = battery_state(soc, vp, bat.reshape((1, bat.shape[0], bat.shape[1])), 0)
     initial_record(v, g, soc, ocv, vp, rec)
@@ -297,7 +320,18 @@ overlaps them instead of waiting on one scenario's battery -> current -> SOC cha
 
 
 @_jit
-def _run_backward_block(speed, tr, vp, scen, s0, s1, loss_tbl, ocv_tbl, r_tbl, out):
+def _run_backward_block(
+    speed: FloatArray,
+    tr: FloatArray,
+    vp: FloatArray,
+    scen: FloatArray,
+    s0: int,
+    s1: int,
+    loss_tbl: FloatArray,
+    ocv_tbl: FloatArray,
+    r_tbl: FloatArray,
+    out: FloatArray,
+) -> None:
     """Backward engine, summaries only, for scenarios ``s0 <= s < s1`` (at most BLOCK) stepped together."""
     nb = s1 - s0
     n = tr.shape[1]
@@ -353,7 +387,16 @@ def _run_backward_block(speed, tr, vp, scen, s0, s1, loss_tbl, ocv_tbl, r_tbl, o
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def backward_batch(time_s, speed, grade, vp, scen, loss_tbl, ocv_tbl, r_tbl):
+def backward_batch(
+    time_s: FloatArray,
+    speed: FloatArray,
+    grade: FloatArray,
+    vp: FloatArray,
+    scen: FloatArray,
+    loss_tbl: FloatArray,
+    ocv_tbl: FloatArray,
+    r_tbl: FloatArray,
+) -> FloatArray:
     """Backward engine over one trace for many scenarios (rows of ``scen``): summaries only."""
     ns = scen.shape[0]
     out = np.zeros((ns, N_SUM))
@@ -365,7 +408,16 @@ def backward_batch(time_s, speed, grade, vp, scen, loss_tbl, ocv_tbl, r_tbl):
 
 
 @njit(cache=True, nogil=True)
-def backward_serial(time_s, speed, grade, vp, scen, loss_tbl, ocv_tbl, r_tbl):
+def backward_serial(
+    time_s: FloatArray,
+    speed: FloatArray,
+    grade: FloatArray,
+    vp: FloatArray,
+    scen: FloatArray,
+    loss_tbl: FloatArray,
+    ocv_tbl: FloatArray,
+    r_tbl: FloatArray,
+) -> FloatArray:
     """:func:`backward_batch` on one thread (small batches: no thread start-up cost)."""
     ns = scen.shape[0]
     out = np.zeros((ns, N_SUM))
@@ -376,7 +428,16 @@ def backward_serial(time_s, speed, grade, vp, scen, loss_tbl, ocv_tbl, r_tbl):
 
 
 @_jit
-def backward_record(time_s, speed, grade, vp, sc, loss_tbl, ocv_tbl, r_tbl):
+def backward_record(
+    time_s: FloatArray,
+    speed: FloatArray,
+    grade: FloatArray,
+    vp: FloatArray,
+    sc: FloatArray,
+    loss_tbl: FloatArray,
+    ocv_tbl: FloatArray,
+    r_tbl: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
     """Backward engine over one trace for one scenario, with the per-step record."""
     recs = np.zeros((time_s.shape[0], N_REC))
     acc = np.zeros(N_SUM)
@@ -386,7 +447,20 @@ def backward_record(time_s, speed, grade, vp, sc, loss_tbl, ocv_tbl, r_tbl):
 
 
 @_jit
-def _run_forward_one(time_s, vref, grade, vp, sc, loss_tbl, ocv_tbl, r_tbl, n_sub, acc, recs, record):
+def _run_forward_one(
+    time_s: FloatArray,
+    vref: FloatArray,
+    grade: FloatArray,
+    vp: FloatArray,
+    sc: FloatArray,
+    loss_tbl: FloatArray,
+    ocv_tbl: FloatArray,
+    r_tbl: FloatArray,
+    n_sub: int,
+    acc: FloatArray,
+    recs: FloatArray,
+    record: bool,
+) -> None:
     """PI driver (eq. 1) and vehicle dynamics integrated over ``n_sub`` sub-steps per trace step.
 
     The driver's command u = Kp e + Ki int(e) on the speed error against the reference at the end of
@@ -491,7 +565,17 @@ def _run_forward_one(time_s, vref, grade, vp, sc, loss_tbl, ocv_tbl, r_tbl, n_su
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def forward_batch(time_s, vref, grade, vp, scen, loss_tbl, ocv_tbl, r_tbl, n_sub):
+def forward_batch(
+    time_s: FloatArray,
+    vref: FloatArray,
+    grade: FloatArray,
+    vp: FloatArray,
+    scen: FloatArray,
+    loss_tbl: FloatArray,
+    ocv_tbl: FloatArray,
+    r_tbl: FloatArray,
+    n_sub: int,
+) -> FloatArray:
     ns = scen.shape[0]
     out = np.zeros((ns, N_SUM))
     dummy = np.zeros((1, N_REC))
@@ -501,7 +585,17 @@ def forward_batch(time_s, vref, grade, vp, scen, loss_tbl, ocv_tbl, r_tbl, n_sub
 
 
 @njit(cache=True, nogil=True)
-def forward_serial(time_s, vref, grade, vp, scen, loss_tbl, ocv_tbl, r_tbl, n_sub):
+def forward_serial(
+    time_s: FloatArray,
+    vref: FloatArray,
+    grade: FloatArray,
+    vp: FloatArray,
+    scen: FloatArray,
+    loss_tbl: FloatArray,
+    ocv_tbl: FloatArray,
+    r_tbl: FloatArray,
+    n_sub: int,
+) -> FloatArray:
     """:func:`forward_batch` on one thread."""
     ns = scen.shape[0]
     out = np.zeros((ns, N_SUM))
@@ -512,7 +606,17 @@ def forward_serial(time_s, vref, grade, vp, scen, loss_tbl, ocv_tbl, r_tbl, n_su
 
 
 @_jit
-def forward_record(time_s, vref, grade, vp, sc, loss_tbl, ocv_tbl, r_tbl, n_sub):
+def forward_record(
+    time_s: FloatArray,
+    vref: FloatArray,
+    grade: FloatArray,
+    vp: FloatArray,
+    sc: FloatArray,
+    loss_tbl: FloatArray,
+    ocv_tbl: FloatArray,
+    r_tbl: FloatArray,
+    n_sub: int,
+) -> tuple[FloatArray, FloatArray]:
     recs = np.zeros((time_s.shape[0], N_REC))
     acc = np.zeros(N_SUM)
     _run_forward_one(time_s, vref, grade, vp, sc, loss_tbl, ocv_tbl, r_tbl, n_sub, acc, recs, True)

@@ -350,7 +350,7 @@ def simulate(
     rec = recs[0] if len(recs) == 1 else np.concatenate(recs)
     if not np.all(np.isfinite(rec)):
         raise SimulationError(f"trace '{tr.name}': the simulation produced non-finite values")
-    raw = {name: rec[:, k] for k, name in enumerate(K.REC_COLUMNS)}
+    raw: dict[str, np.ndarray] = {name: rec[:, k] for k, name in enumerate(K.REC_COLUMNS)}
     raw["time_s"] = tr.time_s
     raw["soc_cell"] = raw["soc"]
     raw["soc"] = cv.displayed_soc(raw["soc_cell"])
