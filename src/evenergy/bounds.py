@@ -167,6 +167,8 @@ SIZE_LIMITS: dict[str, tuple[int, str, str]] = {
     "scenarios": (50_000_000, "EVENERGY_MAX_SCENARIOS", "scenarios"),
     "trace_samples": (5_000_000, "EVENERGY_MAX_TRACE_SAMPLES", "samples in one trace"),
     "resampled_rows": (20_000_000, "EVENERGY_MAX_RESAMPLED_ROWS", "resampled rows"),
+    # text inputs read whole: vehicle and grid TOML, column maps, JSON sidecars
+    "text_bytes": (16 * 1024 * 1024, "EVENERGY_MAX_TEXT_BYTES", "bytes of text"),
 }
 
 

@@ -28,36 +28,21 @@ def _umask() -> int:
     return mask
 
 
-#: Largest text input (vehicle TOML, grid TOML, column maps, JSON sidecars) read whole, in bytes;
-#: ``EVENERGY_MAX_TEXT_BYTES`` overrides it.
-MAX_TEXT_BYTES = 16 * 1024 * 1024
-
 #: Temporary files and folders of writes in progress: a termination signal removes them.
 _PENDING: set[str] = set()
-
-
-def _limit(env: str, default: int) -> int:
-    raw = os.environ.get(env)
-    if raw is None:
-        return default
-    try:
-        value = int(float(raw))
-    except ValueError:
-        raise EvEnergyError(f"{env}: expected a whole number of bytes, found {raw!r}") from None
-    if value <= 0:
-        raise EvEnergyError(f"{env}: expected a positive number of bytes, found {raw!r}")
-    return value
 
 
 def read_text_bounded(
     path: str | Path, *, what: str = "text file", limit: int | None = None, encoding: str = "utf-8"
 ) -> str:
     """The UTF-8 text of ``path``, read whole but never more than ``limit`` bytes (default
-    :data:`MAX_TEXT_BYTES`, or ``EVENERGY_MAX_TEXT_BYTES``): a larger input (or an endless one such as
+    ``SIZE_LIMITS["text_bytes"]`` of :mod:`evenergy.bounds`, or ``EVENERGY_MAX_TEXT_BYTES``): a larger input (or an endless one such as
     ``/dev/zero``) is an :class:`EvEnergyError` with the size and the limit, not a memory error.
     Decoding and OS errors are raised as they are, for the caller to word."""
     path = Path(path)
-    cap = limit if limit is not None else _limit("EVENERGY_MAX_TEXT_BYTES", MAX_TEXT_BYTES)
+    from evenergy.bounds import size_limit
+
+    cap = limit if limit is not None else size_limit("text_bytes")
     with open(path, "rb") as f:
         data = f.read(cap + 1)
     if len(data) > cap:

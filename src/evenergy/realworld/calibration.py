@@ -1013,12 +1013,10 @@ def calibrate(
     --------
     >>> import tempfile
     >>> from pathlib import Path
-    >>> from evenergy import simulate
+    >>> from evenergy.realworld.logs import simulated_log
     >>> folder = Path(tempfile.mkdtemp())
     >>> def write_log(name, cycle):  # a simulated trip standing in for a logged one
-    ...     ts = simulate("renault-zoe-q210", cycle).timeseries
-    ...     log = ts.rename(columns={"v_batt_v": "voltage_v", "i_batt_a": "current_a"})
-    ...     log[["time_s", "speed_mps", "voltage_v", "current_a"]].to_csv(folder / name, index=False)
+    ...     simulated_log("renault-zoe-q210", cycle).to_csv(folder / name, index=False)
     ...     return folder / name
     >>> from evenergy import calibrate  # four different drives: identical traces would count as one drive
     >>> logs = [write_log(f"trip{i}.csv", c) for i, c in enumerate(["ece15", "eudc", "nedc", "udds"], 1)]

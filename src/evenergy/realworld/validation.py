@@ -271,12 +271,10 @@ def validate(
     --------
     >>> import tempfile
     >>> from pathlib import Path
-    >>> from evenergy import simulate
+    >>> from evenergy.realworld.logs import simulated_log
     >>> folder = Path(tempfile.mkdtemp())
     >>> def write_log(name, cycle):  # a simulated trip standing in for a logged one
-    ...     ts = simulate("renault-zoe-q210", cycle).timeseries
-    ...     log = ts.rename(columns={"v_batt_v": "voltage_v", "i_batt_a": "current_a"})
-    ...     log[["time_s", "speed_mps", "voltage_v", "current_a"]].to_csv(folder / name, index=False)
+    ...     simulated_log("renault-zoe-q210", cycle).to_csv(folder / name, index=False)
     ...     return folder / name
     >>> from evenergy import validate
     >>> res = validate([write_log("trip1.csv", "ece15"), write_log("trip2.csv", "eudc")], "renault-zoe-q210")

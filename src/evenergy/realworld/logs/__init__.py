@@ -43,6 +43,7 @@ from evenergy.realworld.logs.derive import (
 )
 from evenergy.realworld.logs.generic import parse_column_map
 from evenergy.realworld.logs.io import FORMATS, detect_format, import_logs, read_log, read_logs
+from evenergy.realworld.logs.simulated import simulated_log
 
 __all__ = [
     "FORMATS",
@@ -58,6 +59,7 @@ __all__ = [
     "read_logs",
     "resample_1hz",
     "segment_modes",
+    "simulated_log",
     "speed_acceleration",
     "summary",
     "summary_table",
