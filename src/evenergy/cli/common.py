@@ -12,6 +12,42 @@ import typer
 
 from evenergy.errors import EvEnergyError
 
+# --- options that several commands declare alike --------------------------------------------------------
+
+
+def _opt_column_map():
+    return typer.Option(
+        None, "--map", help="column map target=source,... (e.g. time_s=Time,speed_kmh=Speed) or a TOML file"
+    )
+
+
+def _opt_current_sign():
+    return typer.Option(
+        None, "--current-sign", help="discharge-positive|discharge-negative: how the log counts current"
+    )
+
+
+def _opt_mech_source(default: str = "speed", prefix: str = ""):
+    return typer.Option(
+        default,
+        "--mech-source",
+        help=f"{prefix}speed|accelerometer|torque|auto: where the mechanical power comes from",
+    )
+
+
+def _opt_scheduler(what: str, note: str = " (--out is a directory)"):
+    return typer.Option(None, "--scheduler", help=f"{what} on the cluster of this Dask scheduler ADDRESS{note}")
+
+
+def _opt_workers(what: str, note: str = " (--out is a directory)"):
+    return typer.Option(None, "--workers", help=f"{what} on a local cluster of N worker processes{note}")
+
+
+def _opt_resume():
+    return typer.Option(
+        False, "--resume", help="with --scheduler/--workers: keep the partitions already complete in --out"
+    )
+
 
 def _print_json(obj) -> None:
     typer.echo(json.dumps(obj, indent=2, default=_json_default))

@@ -10,6 +10,9 @@ import typer
 from evenergy.cli.common import (
     _check_outputs,
     _distributed_target,
+    _opt_resume,
+    _opt_scheduler,
+    _opt_workers,
     _partition_progress,
     _print_distributed,
     _print_json,
@@ -24,15 +27,9 @@ def dataset_cmd(
     engine: str = typer.Option("backward", "--engine", help="backward | forward"),
     wind_model: str = typer.Option("paper", "--wind-model", help="paper (eq. 11) | relative airspeed"),
     as_json: bool = typer.Option(False, "--json", help="print the summary as JSON"),
-    scheduler: Optional[str] = typer.Option(
-        None, "--scheduler", help="Dask scheduler ADDRESS: build on its cluster (--out is a directory)"
-    ),
-    workers: Optional[int] = typer.Option(
-        None, "--workers", help="build on a local cluster of N worker processes (--out is a directory)"
-    ),
-    resume: bool = typer.Option(
-        False, "--resume", help="with --scheduler/--workers: keep the partitions already complete in --out"
-    ),
+    scheduler: Optional[str] = _opt_scheduler("build"),
+    workers: Optional[int] = _opt_workers("build"),
+    resume: bool = _opt_resume(),
     partition_rows: Optional[int] = typer.Option(
         None, "--partition-rows", help="rows per partition (distributed build)"
     ),

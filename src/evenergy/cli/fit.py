@@ -10,6 +10,7 @@ import typer
 from evenergy.cli.common import (
     FIGURE_SUFFIXES,
     _check_outputs,
+    _opt_mech_source,
     _print_json,
 )
 
@@ -83,9 +84,7 @@ def fit_map_cmd(
     seed: int = typer.Option(0, "--seed", help="seed of the split and of the fits' samples"),
     include_flagged: bool = typer.Option(False, "--include-flagged", help="train on rows flagged infeasible too"),
     as_json: bool = typer.Option(False, "--json", help="print Table 6's rows as JSON"),
-    mech_source: str = typer.Option(
-        "auto", "--mech-source", help="with --logs: speed|accelerometer|torque|auto, the mechanical power's source"
-    ),
+    mech_source: str = _opt_mech_source("auto", "with --logs: "),
 ) -> None:
     """Learned maps mechanical -> battery power (Section 5.2-5.3): Table 6, Tables 7-8, Figures 11-14.
 

@@ -10,6 +10,11 @@ import typer
 from evenergy.cli.common import (
     _check_outputs,
     _distributed_target,
+    _opt_column_map,
+    _opt_current_sign,
+    _opt_mech_source,
+    _opt_scheduler,
+    _opt_workers,
     _print_json,
     _table,
 )
@@ -19,12 +24,8 @@ def import_cmd(
     logs: list[Path] = typer.Argument(..., help="log files (TUM, Car Scanner, Leaf Spy, CanZE, CSV, Parquet)"),
     out: Path = typer.Option(..., "--out", help="output Parquet file (one long table with a trip column)"),
     fmt: str = typer.Option("auto", "--format", help="auto|tum|carscanner|leafspy|canze|csv"),
-    column_map: Optional[str] = typer.Option(
-        None, "--map", help="column map target=source,... (e.g. time_s=Time,speed_kmh=Speed) or a TOML file"
-    ),
-    current_sign: Optional[str] = typer.Option(
-        None, "--current-sign", help="discharge-positive|discharge-negative: how the log counts current"
-    ),
+    column_map: Optional[str] = _opt_column_map(),
+    current_sign: Optional[str] = _opt_current_sign(),
     resample: Optional[str] = typer.Option(None, "--resample", help="energy-preserving resampling, e.g. 1s"),
     as_json: bool = typer.Option(False, "--json", help="print the per-trip summary as JSON"),
 ) -> None:
@@ -74,15 +75,9 @@ def calibrate_cmd(
         None, "--drift-by", help="also calibrate each month (month) of the logs separately and print the drift"
     ),
     as_json: bool = typer.Option(False, "--json", help="print the calibration record as JSON"),
-    mech_source: str = typer.Option(
-        "speed", "--mech-source", help="speed|accelerometer|torque|auto: where the mechanical power comes from"
-    ),
-    column_map: Optional[str] = typer.Option(
-        None, "--map", help="column map target=source,... (e.g. time_s=Time,speed_kmh=Speed) or a TOML file"
-    ),
-    current_sign: Optional[str] = typer.Option(
-        None, "--current-sign", help="discharge-positive|discharge-negative: how the log counts current"
-    ),
+    mech_source: str = _opt_mech_source(),
+    column_map: Optional[str] = _opt_column_map(),
+    current_sign: Optional[str] = _opt_current_sign(),
 ) -> None:
     """Fit a vehicle file to logged trips (road load, mass, efficiency map, regeneration, auxiliaries).
 
@@ -149,21 +144,11 @@ def validate_cmd(
     lag_s: Optional[float] = typer.Option(
         None, "--lag", help="time lag of battery power behind speed, s (default: estimated per trip)"
     ),
-    scheduler: Optional[str] = typer.Option(
-        None, "--scheduler", help="one task per log on the cluster of this Dask scheduler ADDRESS"
-    ),
-    workers: Optional[int] = typer.Option(
-        None, "--workers", help="one task per log on a local cluster of N worker processes"
-    ),
-    mech_source: str = typer.Option(
-        "speed", "--mech-source", help="speed|accelerometer|torque|auto: where the mechanical power comes from"
-    ),
-    column_map: Optional[str] = typer.Option(
-        None, "--map", help="column map target=source,... (e.g. time_s=Time,speed_kmh=Speed) or a TOML file"
-    ),
-    current_sign: Optional[str] = typer.Option(
-        None, "--current-sign", help="discharge-positive|discharge-negative: how the log counts current"
-    ),
+    scheduler: Optional[str] = _opt_scheduler("one task per log", ""),
+    workers: Optional[int] = _opt_workers("one task per log", ""),
+    mech_source: str = _opt_mech_source(),
+    column_map: Optional[str] = _opt_column_map(),
+    current_sign: Optional[str] = _opt_current_sign(),
 ) -> None:
     """Re-simulate logged trips with a vehicle and compare with the measured battery power V*I.
 

@@ -12,6 +12,9 @@ from evenergy.cli.common import (
     TABLE_SUFFIXES,
     _check_outputs,
     _distributed_target,
+    _opt_resume,
+    _opt_scheduler,
+    _opt_workers,
     _partition_progress,
     _print_distributed,
     _print_json,
@@ -62,15 +65,9 @@ def predict_cmd(
     plot: Optional[Path] = typer.Option(
         None, "--plot", help="draw speed, elevation and SOC along the trip to this file"
     ),
-    scheduler: Optional[str] = typer.Option(
-        None, "--scheduler", help="--segments on the cluster of this Dask scheduler ADDRESS (--out is a directory)"
-    ),
-    workers: Optional[int] = typer.Option(
-        None, "--workers", help="--segments on a local cluster of N worker processes (--out is a directory)"
-    ),
-    resume: bool = typer.Option(
-        False, "--resume", help="with --scheduler/--workers: keep the partitions already complete in --out"
-    ),
+    scheduler: Optional[str] = _opt_scheduler("--segments"),
+    workers: Optional[int] = _opt_workers("--segments"),
+    resume: bool = _opt_resume(),
     partition_rows: int = typer.Option(250_000, "--partition-rows", help="segments per partition (distributed runs)"),
     partition_on: Optional[str] = typer.Option(
         None, "--partition-on", help="hive partition column of the output directory"
@@ -109,20 +106,14 @@ def predict_cmd(
         ("--export-table", export_table, (".parquet",)),
         ("--geojson", geojson, (".geojson", ".json")),
     )
+    # the conditions every kind of prediction takes
+    road = dict(temp_c=temp_c, payload_kg=payload_kg, wind_mps=wind_mps, surface=surface, hvac=not no_hvac)
     if export_table is not None:
         from evenergy.predict import segments as PS
 
         if trip is not None or segments is not None:
             raise EvEnergyError("predict: --export-table writes a vehicle's table, give no trip nor --segments")
-        t = PS.write_segment_energy_table(
-            vehicle,
-            export_table,
-            temp_c=temp_c,
-            payload_kg=payload_kg,
-            wind_mps=wind_mps,
-            surface=surface,
-            hvac=not no_hvac,
-        )
+        t = PS.write_segment_energy_table(vehicle, export_table, **road)
         if as_json:
             _print_json({"table": str(export_table), "rows": len(t), "units": t.attrs["units"]})
         else:
@@ -131,6 +122,7 @@ def predict_cmd(
     if segments is not None:
         if trip is not None:
             raise EvEnergyError("predict: give a trip or --segments FILE, not both")
+        seg_kwargs = dict(road, interval=True, confidence=confidence)
         target = _distributed_target(scheduler, workers, resume)
         if target is not None:
             from evenergy.distributed import predict_segments_distributed
@@ -147,13 +139,7 @@ def predict_cmd(
                     partition_on=partition_on,
                     resume=resume,
                     progress=step,
-                    temp_c=temp_c,
-                    payload_kg=payload_kg,
-                    wind_mps=wind_mps,
-                    surface=surface,
-                    hvac=not no_hvac,
-                    interval=True,
-                    confidence=confidence,
+                    **seg_kwargs,
                 )
             _print_distributed(s, as_json)
             return
@@ -164,16 +150,7 @@ def predict_cmd(
             as_json,
             partition_rows,
             units,
-            dict(
-                temp_c=temp_c,
-                payload_kg=payload_kg,
-                wind_mps=wind_mps,
-                surface=surface,
-                hvac=not no_hvac,
-                interval=True,
-                confidence=confidence,
-                soc0=_soc_frac("--soc", soc),
-            ),
+            dict(seg_kwargs, soc0=_soc_frac("--soc", soc)),
         )
         return
     from evenergy.cli.routes import route_input
@@ -193,15 +170,11 @@ def predict_cmd(
         the_trip,
         soc0=_soc_frac("--soc", soc),
         reserve=_soc_frac("--reserve-pct", reserve_pct),
-        temp_c=temp_c,
-        payload_kg=payload_kg,
-        wind_mps=wind_mps,
+        **road,
         wind_speed_mps=wind_speed_mps,
         wind_from_deg=wind_from_deg,
-        surface=surface,
         style=style,
         congestion=congestion,
-        hvac=not no_hvac,
         engine=engine,
         confidence=confidence,
         speed_kmh=speed_kmh,

@@ -12,6 +12,9 @@ from evenergy.cli.common import (
     TABLE_SUFFIXES,
     _check_outputs,
     _distributed_target,
+    _opt_resume,
+    _opt_scheduler,
+    _opt_workers,
     _partition_progress,
     _print_distributed,
     _print_json,
@@ -38,15 +41,9 @@ def simulate_cmd(
         None, "--out", help="write the time series (or batch results) to .parquet or .csv"
     ),
     plot: Optional[Path] = typer.Option(None, "--plot", help="draw the run to a PNG file"),
-    scheduler: Optional[str] = typer.Option(
-        None, "--scheduler", help="--scenarios on the cluster of this Dask scheduler ADDRESS (--out is a directory)"
-    ),
-    workers: Optional[int] = typer.Option(
-        None, "--workers", help="--scenarios on a local cluster of N worker processes (--out is a directory)"
-    ),
-    resume: bool = typer.Option(
-        False, "--resume", help="with --scheduler/--workers: keep the partitions already complete in --out"
-    ),
+    scheduler: Optional[str] = _opt_scheduler("--scenarios"),
+    workers: Optional[int] = _opt_workers("--scenarios"),
+    resume: bool = _opt_resume(),
     partition_rows: int = typer.Option(100_000, "--partition-rows", help="scenarios per partition (distributed runs)"),
     partition_on: Optional[str] = typer.Option(
         None, "--partition-on", help="hive partition column of the output directory (e.g. cycle)"
