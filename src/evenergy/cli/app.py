@@ -17,6 +17,7 @@ import sys
 import typer
 
 from evenergy.cli import cycles, dataset, fit, logs, predict, reproduce, simulate, vehicles
+from evenergy.cli.common import PLAIN_HELP
 from evenergy.errors import EvEnergyError
 
 app = typer.Typer(
@@ -25,6 +26,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=PLAIN_HELP,
 )
 
 

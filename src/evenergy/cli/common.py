@@ -12,6 +12,10 @@ import typer
 
 from evenergy.errors import EvEnergyError
 
+#: Help in click's plain layout (``rich_markup_mode`` None): it prints in milliseconds where the boxed
+#: layout takes a few tenths of a second, which ``evenergy --help`` would otherwise spend on every call.
+PLAIN_HELP = None
+
 # --- options that several commands declare alike --------------------------------------------------------
 
 

@@ -9,12 +9,15 @@ import typer
 
 from evenergy.cli.common import (
     FIGURE_SUFFIXES,
+    PLAIN_HELP,
     _check_outputs,
     _print_json,
     _table,
 )
 
-cycles_app = typer.Typer(help="Standard drive cycles and their metrics.", invoke_without_command=True)
+cycles_app = typer.Typer(
+    help="Standard drive cycles and their metrics.", invoke_without_command=True, rich_markup_mode=PLAIN_HELP
+)
 
 
 def _cycle_columns() -> list[str]:

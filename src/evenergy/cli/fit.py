@@ -9,12 +9,13 @@ import typer
 
 from evenergy.cli.common import (
     FIGURE_SUFFIXES,
+    PLAIN_HELP,
     _check_outputs,
     _opt_mech_source,
     _print_json,
 )
 
-fit_app = typer.Typer(help="Curve fits and learned power maps.", no_args_is_help=True)
+fit_app = typer.Typer(help="Curve fits and learned power maps.", no_args_is_help=True, rich_markup_mode=PLAIN_HELP)
 
 
 @fit_app.command("curve")

@@ -8,11 +8,12 @@ from typing import Optional
 import typer
 
 from evenergy.cli.common import (
+    PLAIN_HELP,
     _print_json,
     _table,
 )
 
-vehicle_app = typer.Typer(help="Vehicle files and presets.", no_args_is_help=True)
+vehicle_app = typer.Typer(help="Vehicle files and presets.", no_args_is_help=True, rich_markup_mode=PLAIN_HELP)
 
 
 def vehicles_cmd(as_json: bool = typer.Option(False, "--json", help="print JSON")) -> None:
@@ -43,7 +44,9 @@ def vehicle_show(
     _table(spec.name, ["key", "value"], rows)
 
 
-vehicle_import_app = typer.Typer(help="Turn another tool's vehicle file into a vehicle file.", no_args_is_help=True)
+vehicle_import_app = typer.Typer(
+    help="Turn another tool's vehicle file into a vehicle file.", no_args_is_help=True, rich_markup_mode=PLAIN_HELP
+)
 vehicle_app.add_typer(vehicle_import_app, name="import")
 
 
