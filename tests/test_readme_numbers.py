@@ -102,3 +102,48 @@ def test_readme_speed_figures_are_in_benchmarks(pattern, what):
     assert any(_same_at_precision(quoted, v) for v in _benchmark_numbers()), (
         f"README quotes {quoted} for the {what}; BENCHMARKS.md has no such figure at that precision"
     )
+
+
+#: README sentence -> (mech source, which record, key, scale); the run of `evenergy calibrate ... --split odd-even`
+CALIBRATION_SENTENCES = [
+    (r"battery-power R\^2 ([\d.]+) over all modes", "speed", "validation", "r2"),
+    (r"over all modes and ([\d.]+) in\s+traction", "speed", "validation", "r2_traction"),
+    (r"traction, median trip-energy error ([\d.]+) %", "speed", "validation", "trip_energy_median_abs_pct"),
+    (r"error [\d.]+ % \(largest ([\d.]+) %\), against", "speed", "validation", "trip_energy_max_abs_pct"),
+    (r"against ([\d.]+) / [\d.]+ / [\d.]+ % for a plain", "speed", "baseline", "r2"),
+    (r"against [\d.]+ / ([\d.]+) / [\d.]+ % for a plain", "speed", "baseline", "r2_traction"),
+    (r"against [\d.]+ / [\d.]+ / ([\d.]+) % for a plain", "speed", "baseline", "trip_energy_median_abs_pct"),
+    (r"reaches\s+R\^2 ([\d.]+),", "torque", "validation", "r2"),
+    (r"reaches\s+R\^2 [\d.]+, ([\d.]+) in traction", "torque", "validation", "r2_traction"),
+    (r"in traction, median ([\d.]+) %", "torque", "validation", "trip_energy_median_abs_pct"),
+    (r"in traction, median [\d.]+ % \(largest ([\d.]+) %\)", "torque", "validation", "trip_energy_max_abs_pct"),
+]
+
+
+@pytest.fixture(scope="module")
+def tum_calibrations(shared_data):
+    from evenergy.realworld.calibration import calibrate
+
+    files = sorted((shared_data / "bmw_i3_tum").glob("Trip*.csv"))
+    if not files:
+        pytest.skip(f"data {shared_data / 'bmw_i3_tum'} is absent")
+    out = {}
+    for source in ("speed", "torque"):
+        res = calibrate(files, "bmw-i3-60ah", split="odd-even", mech_source=source)
+        out[source] = {"validation": res.validation.overall, "baseline": res.baseline["validation"]}
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.requires_shared_data("bmw_i3_tum")
+def test_readme_calibration_figures_match_calibrate(tum_calibrations):
+    """The README's TUM calibration paragraph quotes what `evenergy calibrate --split odd-even` gives."""
+    text = " ".join(README[README.index("Calibrating the `bmw-i3-60ah` preset") :].split())
+    drift = []
+    for pattern, source, record, key in CALIBRATION_SENTENCES:
+        m = re.search(pattern, text)
+        assert m, f"README calibration paragraph: the sentence of {source} {record} {key} is gone ({pattern!r})"
+        value = tum_calibrations[source][record][key]
+        if not _same_at_precision(m.group(1), value):
+            drift.append(f"{source} {record} {key}: README {m.group(1)}, calibrate {value:.4g}")
+    assert not drift, "README calibration figures differ from the tool: " + "; ".join(drift)

@@ -81,3 +81,47 @@ def test_readme_walkthrough_runs_as_written(tmp_path):
     stops = [f for f in plan["features"] if f["properties"].get("kind") == "stop"]
     assert stops and all(f["geometry"]["type"] == "Point" for f in stops)
     assert min(plan["features"][0]["properties"]["coordinateProperties"]["soc_pct"]) >= 10.0 - 1e-6
+    # the prose after the block quotes these runs: each figure at the precision it is printed with
+    cal = json.loads((tmp_path / "my-zoe.toml.calibration.json").read_text())
+    route = plan["features"][0]["properties"]
+    stop = stops[0]["properties"]
+    quoted = {
+        "validation R^2": (r"R\^2 of ([\d.]+)", cal["validation"]["overall"]["r2"]),
+        "validation trip-energy error": (
+            r"trip-energy error of ([\d.]+) %",
+            cal["validation"]["overall"]["trip_energy_median_abs_pct"],
+        ),
+        "baseline error": (r"baseline: ([\d.]+) %", cal["baseline"]["validation"]["trip_energy_median_abs_pct"]),
+        "trip distance": (r"The ([\d.]+) km trip", s["distance_km"]),
+        "trip battery energy": (r"takes ([\d.]+) kWh from the battery", s["energy_kwh"]),
+        "trip plug energy": (r"([\d.]+) kWh\s+at the plug \(AC", s["energy_plug_kwh"]),
+        "trip cost": (r"\), ([\d.]+) at 0\.30 per kWh", s["cost"]),
+        "arrival SOC": (r"arrives at ([\d.]+) %", 100 * s["soc_end"]),
+        "stop position": (r"post at km ([\d.]+)", stop["distance_km"]),
+        "stop arrival SOC": (r"\(([\d.]+) -> [\d.]+ %", 100 * stop["arrival_soc"]),
+        "stop departure SOC": (r"-> ([\d.]+) %,", 100 * stop["departure_soc"]),
+        "stop minutes": (r"%,\s+([\d.]+) min", stop["charge_time_s"] / 60),
+        "stop plug energy": (r"min, ([\d.]+) kWh at the plug", stop["energy_plug_kwh"]),
+        "stop cost": (r"at the plug, ([\d.]+)\)", stop["cost"]),
+        "home energy": (r"starting charge's ([\d.]+) kWh", route["home_energy_battery_kwh"]),
+        "home cost": (r"cost ([\d.]+) at home", route["home_cost"]),
+        "whole trip cost": (r"([\d.]+) in all", route["trip_cost"]),
+    }
+    prose = _walkthrough_prose()
+    drift = []
+    for what, (pattern, value) in quoted.items():
+        m = re.search(pattern, prose)
+        assert m, f"README.md walkthrough prose: the sentence quoting the {what} is gone ({pattern})"
+        text = m.group(1)
+        decimals = len(text.split(".")[1]) if "." in text else 0
+        if f"{value:.{decimals}f}" != text:
+            drift.append(f"{what}: README {text}, the run {value:.{decimals}f}")
+    assert not drift, "README.md walkthrough figures differ from the run: " + "; ".join(drift)
+
+
+def _walkthrough_prose() -> str:
+    """The paragraph after the walkthrough block that says what the commands answer."""
+    text = (REPO / "README.md").read_text(encoding="utf-8")
+    after = text[text.index(MARK) :].split("```", 2)[2]
+    start = after.index("What they answer")
+    return " ".join(after[start : after.index("\n\n", start)].split())
