@@ -107,7 +107,9 @@ def predict_cmd(
         ("--geojson", geojson, (".geojson", ".json")),
     )
     # the conditions every kind of prediction takes
-    road = dict(temp_c=temp_c, payload_kg=payload_kg, wind_mps=wind_mps, surface=surface, hvac=not no_hvac)
+    road: dict[str, Any] = dict(
+        temp_c=temp_c, payload_kg=payload_kg, wind_mps=wind_mps, surface=surface, hvac=not no_hvac
+    )
     if export_table is not None:
         from evenergy.predict import segments as PS
 
