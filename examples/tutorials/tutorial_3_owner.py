@@ -76,13 +76,15 @@ pd.DataFrame(
 # The quality verdict
 # -------------------
 # How well does the calibrated car reproduce a trip it was not fitted on? The validation compares the
-# simulated battery power with the logged one second by second, and the trip energies.
+# simulated battery power with the logged one second by second, and the trip energies. The calibration's
+# quality gate then says what the logs could not decide: parameters at a bound or not determined,
+# parameters the logs tie together, too few held-out trips, a plain regression that does better. Each
+# warning widens the prediction intervals that use this calibration.
 overall = result.validation.overall
-r2 = overall["r2"]
-err = overall["trip_energy_mape_pct"]
-verdict = "good" if r2 > 0.9 and err < 5 else "usable" if r2 > 0.7 and err < 10 else "poor"
-print(f"held-out trip: R2 {r2:.3f}, trip energy error {err:.2f} % -> {verdict}")
-assert verdict != "poor", "the calibration should reproduce the held-out trip"
+print(f"held-out trip: R2 {overall['r2']:.3f}, trip energy error {overall['trip_energy_mape_pct']:.2f} %")
+for w in result.warnings:
+    print(f"warning [{w['code']}]: {w['message']}")
+print(f"{len(result.warnings)} warning(s): prediction intervals widened x{result.interval_widening:.2f}")
 
 # %%
 # Predict a trip with the calibrated car
