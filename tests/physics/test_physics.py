@@ -140,6 +140,11 @@ def test_battery_current_voltage_and_limit():
     assert battery.pack_ocv(3.7, 96) == pytest.approx(355.2)
     assert battery.pack_resistance(0.0016, 96, 2) == pytest.approx(0.0768)
     assert battery.soc_step(1.0, 72.0, 3600.0, 72.0) == pytest.approx(0.0)
+    # eq. 5: 2 strings of 36 A cells carry 72 A; a cell (36 A, 36 Ah) and the pack (72 A, 72 Ah) lose the
+    # same 10 % of charge in 6 min
+    assert battery.pack_current(36.0, 2) == pytest.approx(72.0)
+    cell = battery.soc_step(0.5, 36.0, 360.0, 36.0)
+    assert cell == pytest.approx(0.4) and battery.soc_step(0.5, battery.pack_current(36.0, 2), 360.0, 72.0) == cell
 
 
 def test_auxiliary_and_hvac():

@@ -22,6 +22,13 @@ def pack_ocv(cell_ocv_v: ArrayLike, cells_series: ArrayLike) -> ArrayLike:
     return cell_ocv_v * cells_series
 
 
+def pack_current(cell_current_a: ArrayLike, cells_parallel: ArrayLike) -> ArrayLike:
+    """Eq. 5: the pack current of Np strings in parallel, each carrying the cell current [A]. Over time
+    the same holds for charge, so the pack's capacity is Np cell capacities and eq. 6 gives one SOC for
+    the pack and for each of its cells (:func:`soc_step`)."""
+    return cell_current_a * cells_parallel
+
+
 def pack_resistance(cell_resistance_ohm: ArrayLike, cells_series: ArrayLike, cells_parallel: ArrayLike) -> ArrayLike:
     """Pack internal resistance: Ns cells in series of Np in parallel."""
     return cell_resistance_ohm * cells_series / cells_parallel
@@ -67,6 +74,7 @@ def soc_step(soc: ArrayLike, current_a: ArrayLike, dt_s: ArrayLike, pack_capacit
 
 __all__ = [
     "pack_ocv",
+    "pack_current",
     "pack_resistance",
     "max_discharge_power",
     "current_from_power",
