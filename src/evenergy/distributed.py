@@ -957,9 +957,10 @@ def _validate_one(path: str, vehicle, lag_s, window_m, numba_threads):
     from evenergy.realworld.trips import drives, load_trips
     from evenergy.realworld.validation import validate
 
+    frames = load_trips([path])  # read once: the keys and the validation both take these frames
     # what the caller needs to find drives that repeat one in another file (in-process, validate finds them)
-    keys = [drive_key(df) for df in drives(load_trips([path]))[0]]
-    return validate([path], vehicle, lag_s=lag_s, window_m=window_m), keys
+    keys = [drive_key(df) for df in drives(frames)[0]]
+    return validate(frames, vehicle, lag_s=lag_s, window_m=window_m), keys
 
 
 def validate_distributed(
