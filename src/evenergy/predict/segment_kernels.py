@@ -356,53 +356,18 @@ def _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg):
     return v, f_r0, f_g, tc, e_st, paux, tc + t_st + idle
 
 
-@njit(cache=True, nogil=True, parallel=True, fastmath=True)
-def _segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
-    n = L.shape[0]
-    out = np.empty((3, n))
-    redo = np.zeros(n, dtype=np.uint8)
-    hasT = T.shape[0] == n
-    hasS = S.shape[0] == n
-    hasI = I.shape[0] == n
-    kd = 0.5 / sc[SG_ACC] + 0.5 / sc[SG_DEC]
-    kt = 1.0 / sc[SG_ACC] + 1.0 / sc[SG_DEC]
-    for i in prange(n):  # the fixed point of the regeneration capacity left out: no inner loop
-        v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
-        p_me, full = p_elec_fast(v, road_force(v, 0.0, f_r0, f_g, vp, sc), vp, loss, paux, cc)
-        ei = (p_me * tc + e_st + paux * t) * (1.0 / 3600.0)
-        out[0, i] = ei
-        out[1, i] = ei * 1000.0 / L[i] if L[i] > 0.0 else np.nan
-        out[2, i] = t
-        redo[i] = full
-    for i in prange(n):  # then the cruises whose regeneration the battery's charge limit may lower
-        if redo[i]:
-            v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
-            p_me = p_elec_cc(v, road_force(v, 0.0, f_r0, f_g, vp, sc), vp, loss, bat, paux, cc)
-            ei = (p_me * tc + e_st + paux * t) * (1.0 / 3600.0)
-            out[0, i] = ei
-            out[1, i] = ei * 1000.0 / L[i] if L[i] > 0.0 else np.nan
-    return out
-
-
-def segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat=None):
-    """Rows of the result: energy (Wh), consumption (Wh/km, NaN for a zero length), duration (s). The
-    cruise's regeneration limit is offset by the auxiliaries at the segment's temperature."""
-    bat = NO_BATTERY_STATE if bat is None else bat
-    return _segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, call_constants(vp, loss, bat))
-
-
-# --- feasibility ------------------------------------------------------------------------------------
+# --- segments, with their feasibility flags --------------------------------------------------------------
 
 #: bits of the feasibility flags of a segment
 FLAG_MOTOR, FLAG_BATTERY, FLAG_ADHESION = 1, 2, 4
 
 
 @_jit
-def _point_flags(v, f, paux, vp, sc, loss, bat, cc):
-    """Flags (FLAG_* bits) of one operating point (speed v, wheel force f) and the motor's electric power
-    (W) it asks (p_me) and can have (p_me_max, the motor envelope and the battery's discharge limits)."""
-    w_m, r_w, t_env, fade = C.motor_point(v, vp)
-    p_me = p_elec_cc(v, f, vp, loss, bat, paux, cc)
+def _point_flags(v, f, p_me, paux, vp, sc, loss, bat):
+    """Flags (FLAG_* bits) of one operating point (speed v, wheel force f, the motor's electric power p_me
+    the chain gives for it) and the motor's electric power it can have (W: the motor envelope and the
+    battery's discharge limits, less the auxiliaries ``paux``)."""
+    w_m, r_w, t_env, _ = C.motor_point(v, vp)
     p_wheel = C.wheel_power(f, v)
     p_mm = C.motor_shaft_power(p_wheel, vp[C.VP_ETA_TR])
     t_m = p_mm * r_w
@@ -420,43 +385,74 @@ def _point_flags(v, f, paux, vp, sc, loss, bat, cc):
     # its maximum-power point OCV^2 / 4R; the most the motor gives: its envelope at this speed
     i_dis = vp[C.VP_IDIS]
     p_b_max = min(vp[C.VP_PDIS], (ocv - i_dis * res) * i_dis, ocv * ocv / (4.0 * res) if res > 0.0 else 1e30)
-    p_env = t_env * w_m
-    p_me_env = p_env + C.motor_loss(t_env, w_m, vp, loss)
-    return flags, p_me, min(p_me_env, p_b_max - paux)
+    p_me_env = t_env * w_m + C.motor_loss(t_env, w_m, vp, loss)
+    return flags, min(p_me_env, p_b_max - paux)
 
 
-@njit(cache=True, nogil=True, parallel=True)
-def _feasibility(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
+@_jit
+def _segment_flags(v, f, f_r0, f_g, p_me, paux, stops, vp, sc, loss, bat, cc):
+    """Flags of a segment whose cruise (speed v, force f) asks the motor's electric power p_me: at the
+    cruise, at the peak of a start and, for adhesion, at the end of a stop; and the cruise's electric
+    power (W) capped at the motor envelope and the battery's discharge limits."""
+    fl, p_max = _point_flags(v, f, p_me, paux, vp, sc, loss, bat)
+    if stops:
+        # start: force and speed both rise to the peak, the envelope falls: the peak is the worst point
+        fa = road_force(v, sc[SG_ACC], f_r0, f_g, vp, sc)
+        p_a, full = p_elec_fast(v, fa, vp, loss, paux, cc)
+        if full:
+            p_a = p_elec_cc(v, fa, vp, loss, bat, paux, cc)
+        fl |= _point_flags(v, fa, p_a, paux, vp, sc, loss, bat)[0]
+        # stop: the braking force is largest at standstill, where drag and the B v term vanish
+        fb = road_force(0.0, -sc[SG_DEC], f_r0, f_g, vp, sc)
+        if C.adhesion_flag(fb, C.wheel_power(fb, 1e-3), sc[SG_MASS], vp) > 0.0:
+            fl |= FLAG_ADHESION
+    return fl, min(p_me, p_max) if p_me > 0.0 else p_me
+
+
+@njit(cache=True, nogil=True, parallel=True, fastmath=True)
+def _segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc, want):
     n = L.shape[0]
-    flags = np.zeros(n, dtype=np.uint8)
-    e_lim = np.empty(n)
+    out = np.empty((4 if want else 3, n))
+    flags = np.zeros(n if want else 0, dtype=np.uint8)
+    redo = np.zeros(n, dtype=np.uint8)
     hasT = T.shape[0] == n
     hasS = S.shape[0] == n
     hasI = I.shape[0] == n
     kd = 0.5 / sc[SG_ACC] + 0.5 / sc[SG_DEC]
     kt = 1.0 / sc[SG_ACC] + 1.0 / sc[SG_DEC]
-    for i in prange(n):
-        v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
-        fl, p_me, p_max = _point_flags(v, road_force(v, 0.0, f_r0, f_g, vp, sc), paux, vp, sc, loss, bat, cc)
-        if hasS and S[i] > 0.0:
-            # start: force and speed both rise to the peak, the envelope falls: the peak is the worst point
-            fa, _, _ = _point_flags(v, road_force(v, sc[SG_ACC], f_r0, f_g, vp, sc), paux, vp, sc, loss, bat, cc)
-            # stop: the braking force is largest at standstill, where drag and the B v term vanish
-            fb, _, _ = _point_flags(1e-3, road_force(0.0, -sc[SG_DEC], f_r0, f_g, vp, sc), paux, vp, sc, loss, bat, cc)
-            fl |= fa | (fb & FLAG_ADHESION)
-        flags[i] = fl
-        e = (p_me * tc + e_st + paux * t) * (1.0 / 3600.0)
-        e_lim[i] = e - max(p_me - p_max, 0.0) * tc * (1.0 / 3600.0) if p_me > 0.0 else e
-    return flags, e_lim
+    for k in range(2):
+        # pass 0: every segment, the fixed point of the regeneration capacity left out (no inner loop);
+        # pass 1: the cruises whose regeneration the battery's charge limit may lower, with it
+        for i in prange(n):
+            if k == 1 and not redo[i]:
+                continue
+            v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
+            f = road_force(v, 0.0, f_r0, f_g, vp, sc)
+            if k == 0:
+                p_me, full = p_elec_fast(v, f, vp, loss, paux, cc)
+                redo[i] = full
+                out[2, i] = t
+            else:
+                p_me = p_elec_cc(v, f, vp, loss, bat, paux, cc)
+            ei = (p_me * tc + e_st + paux * t) * (1.0 / 3600.0)
+            out[0, i] = ei
+            out[1, i] = ei * 1000.0 / L[i] if L[i] > 0.0 else np.nan
+            if want:
+                fl, p_lim = _segment_flags(v, f, f_r0, f_g, p_me, paux, hasS and S[i] > 0.0, vp, sc, loss, bat, cc)
+                flags[i] = fl
+                out[3, i] = ei - (p_me - p_lim) * tc * (1.0 / 3600.0)
+    return out, flags
 
 
-def feasibility(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat=None):
-    """Per segment: FLAG_* bits (motor envelope or speed, battery discharge power or current, adhesion;
-    at the cruise, at the peak of a start and, for adhesion, at the end of a stop) and the limited energy
-    (Wh): the cruise's motor power capped at the motor envelope and the battery's discharge limits over the
-    same cruise time (the stops as asked)."""
+def segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat=None, flags=False):
+    """Rows of the result: energy (Wh), consumption (Wh/km, NaN for a zero length), duration (s) and, with
+    ``flags``, the limited energy (Wh): the cruise's motor power capped at the motor envelope and the
+    battery's discharge limits over the same cruise time (the stops as asked). The cruise's regeneration
+    limit is offset by the auxiliaries at the segment's temperature. Second value: with ``flags``, the
+    FLAG_* bits of each segment (motor envelope or speed, battery discharge power or current, adhesion; at
+    the cruise, at the peak of a start and, for adhesion, at the end of a stop), else an empty array."""
     bat = NO_BATTERY_STATE if bat is None else bat
-    return _feasibility(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, call_constants(vp, loss, bat))
+    return _segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, call_constants(vp, loss, bat), bool(flags))
 
 
 # --- SOC along a route ----------------------------------------------------------------------------------
@@ -555,6 +551,5 @@ __all__ = [
     "FLAG_MOTOR",
     "FLAG_BATTERY",
     "FLAG_ADHESION",
-    "feasibility",
     "routes",
 ]

@@ -409,7 +409,7 @@ def _predict_one(
         tbl,
         tg,
     )
-    res = SK.segments(*args, bat)
+    res, fl = SK.segments(*args, bat, flags=flags)
     out = {"energy_wh": res[0], "consumption_wh_per_km": res[1], "duration_s": res[2]}
     if "route_id" in segments.columns:
         B.check("soc0", soc0, where="segments")
@@ -428,7 +428,7 @@ def _predict_one(
         out["soc_end"] = cv.displayed_soc(rr[2])
         out["below_empty"] = out["soc_end"] < 0.0
     if flags:
-        fl, e_lim = SK.feasibility(*args, bat)
+        e_lim = res[3]
         out["feasible"] = fl == 0
         out["flag_motor"] = (fl & SK.FLAG_MOTOR) != 0
         out["flag_battery"] = (fl & SK.FLAG_BATTERY) != 0
