@@ -42,14 +42,18 @@ def main() -> None:
     ap.add_argument("--sizes", default="1000000,10000000")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--vehicle", default="renault-zoe-q210")
+    ap.add_argument(
+        "--no-flags", action="store_true", help="leave the feasibility flags out (the energies alone, as before them)"
+    )
     args = ap.parse_args()
+    kw = {"flags": False} if args.no_flags else {}
     predict_segments(make_segments(1000), args.vehicle)  # compile / load cache
     for n in (int(x) for x in args.sizes.split(",")):
         df = make_segments(n)
         times = []
         for _ in range(args.repeats):
             t0 = time.perf_counter()
-            out = predict_segments(df, args.vehicle)
+            out = predict_segments(df, args.vehicle, **kw)
             times.append(time.perf_counter() - t0)
         med = statistics.median(times)
         print(
@@ -58,6 +62,7 @@ def main() -> None:
                     "benchmark": "predict_segments",
                     "vehicle": args.vehicle,
                     "segments": n,
+                    "flags": not args.no_flags,
                     "repeats": args.repeats,
                     "median_s": round(med, 4),
                     "min_s": round(min(times), 4),

@@ -71,10 +71,9 @@ def _walk(cmd, path: list[str], parent_ctx, out: list[str]) -> None:
         for name, help_, default in rows:
             out += [f"   * - {name}", f"     - {help_ or ' '}", f"     - {default or ' '}"]
         out.append("")
-    sub = getattr(cmd, "commands", None)
-    if sub:
-        for name in sorted(sub):
-            _walk(sub[name], [*path, name], ctx, out)
+    if hasattr(cmd, "list_commands"):  # a group: its commands as it resolves them (the root loads them lazily)
+        for name in sorted(cmd.list_commands(ctx)):
+            _walk(cmd.get_command(ctx, name), [*path, name], ctx, out)
 
 
 def cli_lines() -> list[str]:

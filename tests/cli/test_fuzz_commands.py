@@ -86,8 +86,9 @@ def _walk(cmd, path: tuple[str, ...] = ()):
     if hasattr(cmd, "commands"):  # a group (Typer's own click classes: compared by shape, not by type)
         if path and cmd.invoke_without_command:
             yield " ".join(path), cmd
-        for name, sub in sorted(cmd.commands.items()):
-            yield from _walk(sub, (*path, name))
+        ctx = cmd.context_class(cmd, info_name=path[-1] if path else "evenergy")
+        for name in sorted(cmd.list_commands(ctx)):  # as the group resolves them (the root loads them lazily)
+            yield from _walk(cmd.get_command(ctx, name), (*path, name))
     else:
         yield " ".join(path), cmd
 

@@ -2,7 +2,8 @@
 
 Every verb calls a function of the package; errors of the project (:class:`evenergy.errors.EvEnergyError`)
 are printed as one line on standard error with a non-zero exit status, never as a traceback.
-Heavy modules are imported inside the commands so that ``evenergy --help`` starts quickly.
+Heavy modules are imported inside the commands, and the command modules themselves only when their
+command runs (:class:`LazyGroup`), so that ``evenergy --help`` starts quickly.
 
 One module per command group: :mod:`~evenergy.cli.vehicles`, :mod:`~evenergy.cli.cycles`,
 :mod:`~evenergy.cli.simulate`, :mod:`~evenergy.cli.dataset`, :mod:`~evenergy.cli.fit`,
@@ -12,21 +13,129 @@ sweep), :mod:`~evenergy.cli.reproduce`; what they share is in :mod:`~evenergy.cl
 
 from __future__ import annotations
 
+import importlib
 import sys
 
 import typer
+from typer.core import TyperCommand, TyperGroup
 
-from evenergy.cli import cycles, dataset, fit, logs, predict, reproduce, simulate, vehicles
 from evenergy.cli.common import PLAIN_HELP
 from evenergy.errors import EvEnergyError
 
+#: command -> (module of evenergy.cli, its attribute, the short help ``evenergy --help`` lists). The
+#: attribute is a command function, a ``register(app)`` function or a typer group; the module is imported
+#: only when the command runs or its own help is asked (a test keeps the short help equal to the command's).
+COMMANDS = {
+    "vehicles": ("vehicles", "vehicles_cmd", "List the vehicle presets."),
+    "simulate": (
+        "simulate",
+        "simulate_cmd",
+        "Simulate a vehicle over a drive cycle or trip (or a batch of scenarios).",
+    ),
+    "dataset": (
+        "dataset",
+        "dataset_cmd",
+        "Build the synthetic dataset of Section 4 (profiles of Table 3 x grid of Table 4) to Parquet.",
+    ),
+    "import": (
+        "logs",
+        "import_cmd",
+        "Import real-world logs to one normalized Parquet table and print a per-trip summary.",
+    ),
+    "calibrate": (
+        "logs",
+        "calibrate_cmd",
+        "Fit a vehicle file to logged trips (road load, mass, efficiency map, regeneration, auxiliaries).",
+    ),
+    "validate": (
+        "logs",
+        "validate_cmd",
+        "Re-simulate logged trips with a vehicle and compare with the measured battery power V*I.",
+    ),
+    "predict": (
+        "predict",
+        "predict_cmd",
+        "Predict a trip's energy, consumption and SOC on arrival (or the energy of road segments).",
+    ),
+    "range": (
+        "predict",
+        "range_cmd",
+        "Remaining range for a driving pattern, repeated until the energy above the reserve is spent.",
+    ),
+    "sweep": (
+        "predict",
+        "sweep_cmd",
+        "Consumption and range across one or two vehicle parameters (battery size with its mass, mass, CdA, power).",
+    ),
+    "reproduce": ("reproduce", "reproduce_cmd", "Run the article end to end and write the reproduction report."),
+    "charge": (
+        "charge",
+        "register",
+        "Charge a vehicle from one SOC to another: time, energy into the battery and at the plug, cost.",
+    ),
+    "plan": ("plan", "register", "Plan the charging stops that make a trip fastest (driving + charging + detours)."),
+    "serve": (
+        "serve",
+        "register",
+        "Serve the web app: upload a log, calibrate, upload a route and chargers, see map, SOC and plan.",
+    ),
+    "vehicle": ("vehicles", "vehicle_app", "Vehicle files and presets."),
+    "cycles": ("cycles", "cycles_app", "Standard drive cycles and their metrics."),
+    "fit": ("fit", "fit_app", "Curve fits and learned power maps."),
+}
+
+_SETTINGS = {"add_completion": False, "pretty_exceptions_enable": False, "rich_markup_mode": PLAIN_HELP}
+
+
+def load_command(name: str):
+    """The click command (or group) of the lazily registered command ``name`` (:data:`COMMANDS`)."""
+    module, attr, _ = COMMANDS[name]
+    obj = getattr(importlib.import_module(f"evenergy.cli.{module}"), attr)
+    if isinstance(obj, typer.Typer):
+        group = typer.main.get_group(obj)
+        group.name = name
+        return group
+    holder = typer.Typer(**_SETTINGS)  # type: ignore[arg-type]
+    if attr == "register":
+        obj(holder)
+    else:
+        holder.command(name)(obj)
+    return typer.main.get_command(holder)
+
+
+class LazyGroup(TyperGroup):
+    """The root group: the commands of :data:`COMMANDS` are loaded when they are resolved, and the root's
+    help lists them from the table without importing their modules."""
+
+    def list_commands(self, ctx):
+        return [*(n for n in COMMANDS if n not in self.commands), *super().list_commands(ctx)]
+
+    def get_command(self, ctx, cmd_name):
+        if cmd_name not in self.commands and cmd_name in COMMANDS:
+            self.commands[cmd_name] = load_command(cmd_name)
+        return super().get_command(ctx, cmd_name)
+
+    def format_commands(self, ctx, formatter) -> None:
+        rows = []
+        names = self.list_commands(ctx)
+        limit = formatter.width - 6 - max((len(n) for n in names), default=0)  # as click's own listing
+        for name in names:
+            cmd = self.commands.get(name)
+            if cmd is None:  # a stand-in that shortens the help as the command would
+                cmd = TyperCommand(name=name, help=COMMANDS[name][2])
+            if not cmd.hidden:
+                rows.append((name, cmd.get_short_help_str(limit=limit)))
+        if rows:
+            with formatter.section("Commands"):
+                formatter.write_dl(rows)
+
+
 app = typer.Typer(
+    cls=LazyGroup,
     name="evenergy",
     help="Electric-vehicle trip energy and range prediction.",
     no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
-    rich_markup_mode=PLAIN_HELP,
+    **_SETTINGS,  # type: ignore[arg-type]
 )
 
 
@@ -45,21 +154,6 @@ def _root(
     ),
 ) -> None:
     pass
-
-
-app.add_typer(vehicles.vehicle_app, name="vehicle")
-app.add_typer(cycles.cycles_app, name="cycles")
-app.add_typer(fit.fit_app, name="fit")
-app.command("vehicles")(vehicles.vehicles_cmd)
-app.command("simulate")(simulate.simulate_cmd)
-app.command("dataset")(dataset.dataset_cmd)
-app.command("import")(logs.import_cmd)
-app.command("calibrate")(logs.calibrate_cmd)
-app.command("validate")(logs.validate_cmd)
-app.command("predict")(predict.predict_cmd)
-app.command("range")(predict.range_cmd)
-app.command("sweep")(predict.sweep_cmd)
-app.command("reproduce")(reproduce.reproduce_cmd)
 
 
 def _usage_message(exc: Exception) -> str:
@@ -167,14 +261,6 @@ def _main() -> None:
             signal.signal(signal.SIGTERM, previous)
 
 
-from evenergy.cli import charge, plan, serve, vehicle_new  # noqa: E402  (commands in their own modules, registered here)
-
-charge.register(app)
-plan.register(app)
-serve.register(app)
-vehicle_new.register(app)
-
-
 @app.command("warmup")
 def _warmup_cmd(
     processes: int = typer.Option(0, "--processes", help="compile in N processes (0: one per core)"),
@@ -186,7 +272,10 @@ def _warmup_cmd(
 
 
 __all__ = [
+    "COMMANDS",
+    "LazyGroup",
     "app",
+    "load_command",
     "main",
 ]
 

@@ -76,16 +76,6 @@ def vehicle_new(
     typer.echo(f"wrote {out}: {new.spec.name}, {new.spec.mass_kg:g} kg, {new.spec.motor_max_power_kw:g} kW")
 
 
-def register(app: typer.Typer) -> None:
-    """Add ``vehicle new`` to the ``vehicle`` command group of ``app``."""
-    for group in app.registered_groups:
-        if group.name == "vehicle" and group.typer_instance is not None:
-            group.typer_instance.command("new")(vehicle_new)
-            return
-    raise RuntimeError("the evenergy app has no 'vehicle' command group")
-
-
 __all__ = [
     "vehicle_new",
-    "register",
 ]

@@ -65,6 +65,11 @@ def vehicle_import_fastsim(
     typer.echo(f"{source} -> {path} ({spec.name}, motor map {Path(str(spec.motor_efficiency_map_file)).name})")
 
 
+from evenergy.cli.vehicle_new import vehicle_new  # noqa: E402  (its own module: the spec-sheet options are many)
+
+vehicle_app.command("new")(vehicle_new)
+
+
 __all__ = [
     "vehicle_app",
     "vehicle_import_app",
