@@ -194,6 +194,45 @@ def test_segments_same_as_in_process(client, tmp_path):
     assert (back["region"] == seg["region"]).all()
 
 
+def test_partition_rows_cut_a_parquet_input(client, tmp_path):
+    """A Parquet input of one row group is cut into pieces of partition_rows rows, the last one shorter,
+    with the global segment_id and the energies of the in-process call; a directory of several files is cut
+    file by file."""
+    from evenergy.predict.segments import predict_segments
+
+    rng = np.random.default_rng(11)
+    n = 500
+    seg = pd.DataFrame(
+        {
+            "length_m": rng.uniform(50, 3000, n),
+            "speed_kmh": rng.uniform(20, 130, n),
+            "grade_pct": rng.uniform(-8, 8, n),
+        }
+    )
+    ref = predict_segments(seg, VEHICLE)
+    path = tmp_path / "seg.parquet"
+    seg.to_parquet(path, index=False, row_group_size=n)
+    s = DX.predict_segments_distributed(
+        path, VEHICLE, tmp_path / "out", client=client, partition_rows=120, numba_threads=1
+    )
+    assert s.n_partitions == 5  # 120 + 120 + 120 + 120 + 20
+    assert [p["rows"] for p in s.partitions] == [120, 120, 120, 120, 20]
+    back = DX.read_partitioned(tmp_path / "out")
+    assert back["segment_id"].tolist() == list(range(n))
+    np.testing.assert_allclose(back["energy_wh"].to_numpy(), ref["energy_wh"].to_numpy(), rtol=1e-12, atol=0)
+    folder = tmp_path / "two"
+    folder.mkdir()
+    seg.iloc[:300].to_parquet(folder / "a.parquet", index=False)
+    seg.iloc[300:].to_parquet(folder / "b.parquet", index=False)
+    s = DX.predict_segments_distributed(
+        folder, VEHICLE, tmp_path / "out2", client=client, partition_rows=250, numba_threads=1
+    )
+    assert [p["rows"] for p in s.partitions] == [250, 50, 200]
+    back = DX.read_partitioned(tmp_path / "out2")
+    assert back["segment_id"].tolist() == list(range(n))
+    np.testing.assert_allclose(back["energy_wh"].to_numpy(), ref["energy_wh"].to_numpy(), rtol=1e-12, atol=0)
+
+
 def test_cli_dataset_on_a_scheduler(client, reference, tmp_path):
     _, ref = reference
     grid = tmp_path / "grid.toml"

@@ -745,13 +745,27 @@ def _items(kind: str, data, partition_rows: int, need_offsets: bool, client) -> 
         bounds = list(range(0, n, partition_rows)) + [n]
         items = [(k, data.iloc[a:b], a) for k, (a, b) in enumerate(zip(bounds[:-1], bounds[1:]))]
         return items, False, data.head(8)
+    # a Dask partition (a Parquet file or row group, however large) is cut into pieces of partition_rows
+    # rows, so the option means what it says for every input; the pieces of one partition share its read
+    import dask
+
     parts = data.to_delayed()
-    offsets = [0] * len(parts)
-    if need_offsets:
-        with open_client(client, "partition lengths") as (c, _):
-            lengths = c.compute(data.map_partitions(len)).result()
-        offsets = np.concatenate([[0], np.cumsum(np.asarray(lengths, dtype=np.int64))[:-1]]).tolist()
-    return [(k, p, int(o)) for k, (p, o) in enumerate(zip(parts, offsets))], True, None
+    with open_client(client, "partition lengths") as (c, _):
+        lengths = [int(n) for n in c.compute(data.map_partitions(len)).result()]
+    offsets = np.concatenate([[0], np.cumsum(np.asarray(lengths, dtype=np.int64))[:-1]]).tolist()
+    rows = dask.delayed(_rows, pure=True)
+    items: list = []
+    for part, n, off in zip(parts, lengths, offsets):
+        for a in range(0, max(n, 1), partition_rows):  # an empty partition stays one (empty) piece
+            b = min(a + partition_rows, n)
+            piece = part if a == 0 and b >= n else rows(part, a, b)
+            items.append((len(items), piece, int(off) + a if need_offsets else 0))
+    return items, True, None
+
+
+def _rows(df, a: int, b: int):
+    """Rows a:b of a partition (a piece of it, see :func:`_items`)."""
+    return df.iloc[a:b]
 
 
 def _gathered(infos):
