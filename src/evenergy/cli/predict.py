@@ -291,7 +291,9 @@ def _segments_in_process(
                         {**(t.schema.metadata or {}), b"evenergy.units": json.dumps(meta).encode()}
                     )
                     if writer is None:
-                        writer = pq.ParquetWriter(tmp, t.schema)
+                        # no dictionary pages: the float columns hardly repeat, and building them is
+                        # most of the write time
+                        writer = pq.ParquetWriter(tmp, t.schema, use_dictionary=False)
                     writer.write_table(t)
                 elif out is not None:
                     kept.append(both)

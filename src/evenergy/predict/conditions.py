@@ -151,9 +151,10 @@ class EnergyInterval:
 
 
 def _norm_ppf(p: float) -> float:
-    from scipy.stats import norm
+    """The standard normal quantile (the standard library's: importing scipy.stats takes seconds)."""
+    from statistics import NormalDist
 
-    return float(norm.ppf(p))
+    return NormalDist().inv_cdf(p)
 
 
 def energy_interval(spec=None, confidence: float = 0.9, calibration: str | Path | dict | None = None) -> EnergyInterval:
@@ -197,9 +198,9 @@ def energy_interval(spec=None, confidence: float = 0.9, calibration: str | Path 
             float(lo), float(hi), confidence, f"calibration {where} ({n} trips, empirical quantiles)", n
         )
     if n >= 3:
-        from scipy.stats import t as student
+        from scipy.special import stdtrit  # Student's t quantile, without importing scipy.stats
 
-        q = float(student.ppf(0.5 + confidence / 2, n - 1)) * float(r.std(ddof=1)) * math.sqrt(1 + 1 / n)
+        q = float(stdtrit(n - 1, 0.5 + confidence / 2)) * float(r.std(ddof=1)) * math.sqrt(1 + 1 / n)
         m = float(r.mean())
         return EnergyInterval(m - q, m + q, confidence, f"calibration {where} ({n} trips, t interval)", n)
     return dc_replace(default, source=default.source + f"; {where} has only {n} residual(s)")
