@@ -743,8 +743,7 @@ def _items(kind: str, data, partition_rows: int, need_offsets: bool, client) -> 
     if kind == "pandas":
         n = len(data)
         bounds = list(range(0, n, partition_rows)) + [n]
-        items = [(k, data.iloc[a:b], a) for k, (a, b) in enumerate(zip(bounds[:-1], bounds[1:]))]
-        return items, False, data.head(8)
+        return [(k, data.iloc[a:b], a) for k, (a, b) in enumerate(zip(bounds[:-1], bounds[1:]))], False, data.head(8)
     # a Dask partition (a Parquet file or row group, however large) is cut into pieces of partition_rows
     # rows, so the option means what it says for every input; the pieces of one partition share its read
     import dask
@@ -754,7 +753,7 @@ def _items(kind: str, data, partition_rows: int, need_offsets: bool, client) -> 
         lengths = [int(n) for n in c.compute(data.map_partitions(len)).result()]
     offsets = np.concatenate([[0], np.cumsum(np.asarray(lengths, dtype=np.int64))[:-1]]).tolist()
     rows = dask.delayed(_rows, pure=True)
-    items: list = []
+    items: list[tuple[int, Any, int]] = []
     for part, n, off in zip(parts, lengths, offsets):
         for a in range(0, max(n, 1), partition_rows):  # an empty partition stays one (empty) piece
             b = min(a + partition_rows, n)

@@ -92,7 +92,8 @@ def predict_cmd(
     export_table: Optional[Path] = typer.Option(
         None,
         "--export-table",
-        help="write the vehicle's segment consumption over speed x grade x temperature to this .parquet (routers)",
+        help="write the vehicle's segment consumption over speed x grade x temperature to this .parquet, or .onnx "
+        "(a model that interpolates it), for routers",
     ),
 ) -> None:
     """Predict a trip's energy, consumption and SOC on arrival (or the energy of road segments)."""
@@ -103,7 +104,7 @@ def predict_cmd(
     _check_outputs(
         ("--out", out, "dir" if distributed else TABLE_SUFFIXES),
         ("--plot", plot, FIGURE_SUFFIXES),
-        ("--export-table", export_table, (".parquet",)),
+        ("--export-table", export_table, (".parquet", ".onnx")),
         ("--geojson", geojson, (".geojson", ".json")),
     )
     # the conditions every kind of prediction takes

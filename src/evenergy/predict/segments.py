@@ -551,7 +551,9 @@ def segment_energy_table(
 
 def write_segment_energy_table(vehicle, path, **kwargs) -> pd.DataFrame:
     """:func:`segment_energy_table` written to Parquet, its schema metadata naming the vehicle, the
-    units, the grid and the interpolation (``evenergy.segment_table`` key, JSON)."""
+    units, the grid and the interpolation (``evenergy.segment_table`` key, JSON); or, to a ``.onnx``
+    path, as an ONNX model that does the interpolation (:mod:`evenergy.predict.table_onnx`; the same
+    metadata in its properties)."""
     import json
     from pathlib import Path
 
@@ -562,10 +564,14 @@ def write_segment_energy_table(vehicle, path, **kwargs) -> pd.DataFrame:
     from evenergy.vehicle.spec import load_vehicle
 
     path = Path(path)
-    if path.suffix.lower() != ".parquet":
+    if path.suffix.lower() not in (".parquet", ".onnx"):
         raise SimulationError(
-            f"{path}: expected a .parquet file for the segment table, found '{path.suffix or 'no suffix'}'"
+            f"{path}: expected a .parquet or .onnx file for the segment table, found '{path.suffix or 'no suffix'}'"
         )
+    if path.suffix.lower() == ".onnx":
+        from evenergy.predict.table_onnx import _onnx
+
+        _onnx()  # the package is there before the table is computed
     spec = load_vehicle(vehicle)
     t = segment_energy_table(spec, **kwargs)
     meta = {
@@ -576,6 +582,13 @@ def write_segment_energy_table(vehicle, path, **kwargs) -> pd.DataFrame:
         "energy": "battery terminals, constant speed, no stops; Wh = consumption_wh_per_km x length_km",
         "conditions": {k: v for k, v in kwargs.items() if k not in ("speeds_kmh", "grades_pct", "temps_c")},
     }
+    if path.suffix.lower() == ".onnx":
+        from evenergy.predict.table_onnx import segment_table_model
+
+        data = segment_table_model(t, meta).SerializeToString()
+        with atomic_path(path) as tmp:
+            Path(tmp).write_bytes(data)
+        return t
     tbl = pa.Table.from_pandas(t, preserve_index=False)
     tbl = tbl.replace_schema_metadata(
         {**(tbl.schema.metadata or {}), b"evenergy.segment_table": json.dumps(meta, default=str).encode()}
