@@ -78,6 +78,12 @@ def calibrate_cmd(
     mech_source: str = _opt_mech_source(),
     column_map: Optional[str] = _opt_column_map(),
     current_sign: Optional[str] = _opt_current_sign(),
+    residual: bool = typer.Option(
+        False,
+        "--residual",
+        help="also evaluate a learned residual on the calibrated physics (kept only if a cross-validation "
+        "by trip shows a gain; reported beside the physics, not stored)",
+    ),
 ) -> None:
     """Fit a vehicle file to logged trips (road load, mass, efficiency map, regeneration, auxiliaries).
 
@@ -106,6 +112,7 @@ def calibrate_cmd(
         validate_on=validate_on or None,
         split=split,
         mech_source=mech_source.strip().lower(),
+        residual=residual,
     )
     drift_table = drift_by_month(frames, vehicle) if drift_by is not None else None
     write_calibration(res, out)

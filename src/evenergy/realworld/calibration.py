@@ -595,6 +595,7 @@ class CalibrationResult:
     signals: list[str] = field(default_factory=list)
     hvac_report: dict[str, Any] = field(default_factory=dict)
     fixed: dict[str, str] = field(default_factory=dict)
+    residual: Any = None  # evenergy.realworld.residual.ResidualReport, with ``calibrate(residual=True)``
 
     @property
     def interval_widening(self) -> float:
@@ -645,6 +646,7 @@ class CalibrationResult:
             "fixed_parameters": dict(self.fixed),
             "interval_widening": self.interval_widening,
             "trip_energy_error_pct": _clean(self.interval_residuals_pct()) or [],
+            **({"residual": self.residual.to_dict()} if self.residual is not None else {}),
         }
 
     def table(self) -> str:
@@ -679,6 +681,8 @@ class CalibrationResult:
                 f"R2 traction {o['r2_traction']:.4f}, trip energy error median {o['trip_energy_median_abs_pct']:.2f} %, "
                 f"max {o['trip_energy_max_abs_pct']:.2f} %"
             )
+        if self.residual is not None:
+            lines.append(self.residual.line())
         if self.signals:
             lines.append(f"signals used: {', '.join(self.signals)}")
         for k, why in self.fixed.items():
@@ -963,6 +967,7 @@ def calibrate(
     max_nfev: int = 200,
     air_density_from_temp: bool = True,
     mech_source: str = "speed",
+    residual: bool = False,
 ) -> CalibrationResult:
     """Calibrate ``base_vehicle`` to ``logs`` by robust least squares on the battery power (module docstring).
 
@@ -1001,6 +1006,12 @@ def calibrate(
         from elevation, accelerometer and speed), the logged motor ``torque`` (the road load and the
         braking split then leave the fit, ``TORQUE_FIXED``), or ``auto`` (torque, else
         accelerometer, else speed, by what the logs carry).
+    residual : bool
+        Also evaluate a learned residual on top of the calibrated physics
+        (:func:`evenergy.realworld.residual.evaluate_residual`: gradient boosting on physical features,
+        kept only if a cross-validation by trip on the training trips shows a gain, scored on the held-out
+        trips beside the physics). An evaluation only: the model is not stored, and ``predict`` does not
+        use it.
 
     Returns
     -------
@@ -1111,6 +1122,14 @@ def calibrate(
             "validation": score_baseline(b, val_trips)["overall"] if val_trips else None,
             "validation_trips": score_baseline(b, val_trips)["trips"] if val_trips else None,
         }
+    residual_report = None
+    if residual:
+        from evenergy.realworld.residual import MIN_TRAIN_TRIPS, evaluate_residual, physics_power
+
+        phys = physics_power(train_trips, spec, tmod, mech) if len(train_trips) >= MIN_TRAIN_TRIPS else {}
+        if validation is not None:
+            phys.update({n: ts["p_batt_w"].to_numpy(dtype=float) for n, ts in validation.timeseries.items()})
+        residual_report = evaluate_residual(train_trips, val_trips, phys)
     signals = signals_used(train_trips, mech)
     phys_med = validation.overall["trip_energy_median_abs_pct"] if validation is not None else None
     base_med = (
@@ -1161,6 +1180,7 @@ def calibrate(
         signals=signals,
         hvac_report=hvac_report,
         fixed=fixed_by_source,
+        residual=residual_report,
     )
 
 
