@@ -55,6 +55,12 @@ table, the JSON and the sidecar; the sidecar's ``trip_energy_error_pct`` (the he
 :func:`evenergy.predict.conditions.energy_interval` reads) is widened by them. Charging sessions are cut
 out of the logs and repeated drives left out (:func:`evenergy.realworld.trips.drives`).
 
+**Learned residual** (``residual=True``, :mod:`evenergy.realworld.residual`): gradient boosting on physical
+features of the 1 s bins, fitted to ``measured - physics`` of the training trips, kept only if a
+cross-validation by trip on them lowers the median trip-energy error, and scored on the held-out trips
+beside the physics. An evaluation of what a learned correction adds: the model is not stored and
+``predict`` does not use it.
+
 The calibrated file (:func:`write_calibration`) is the vehicle TOML with every fitted value
 commented with its standard error and the provenance in the header, plus a sidecar JSON
 ``<file>.calibration.json`` with the full record (parameters, covariance, trips, metrics).
