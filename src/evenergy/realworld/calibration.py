@@ -1014,7 +1014,7 @@ def calibrate(
         accelerometer, else speed, by what the logs carry).
     residual : bool
         Also evaluate a learned residual on top of the calibrated physics
-        (:func:`evenergy.realworld.residual.evaluate_residual`: gradient boosting on physical features,
+        (``evenergy.realworld.residual.evaluate_residual``: gradient boosting on physical features,
         kept only if a cross-validation by trip on the training trips shows a gain, scored on the held-out
         trips beside the physics). An evaluation only: the model is not stored, and ``predict`` does not
         use it.
