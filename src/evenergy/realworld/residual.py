@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from evenergy.realworld.trips import TripData
-from evenergy.units import J_PER_KWH
+from evenergy.realworld.validation import power_metrics
 
 __all__ = [
     "FEATURES",
@@ -107,30 +107,24 @@ def physics_power(
 
 
 def _energy_error_pct(trip: TripData, p: np.ndarray) -> float:
-    e_m = float(np.sum(trip.p_batt_w * trip.dt_s) / J_PER_KWH)
-    e_p = float(np.sum(p * trip.dt_s) / J_PER_KWH)
-    return 100.0 * (e_p - e_m) / e_m if e_m != 0 else float("nan")
-
-
-def _r2(y: np.ndarray, yhat: np.ndarray) -> float:
-    if y.size < 2:
-        return float("nan")
-    sst = float(np.sum((y - y.mean()) ** 2))
-    return 1.0 - float(np.sum((y - yhat) ** 2)) / sst if sst > 0 else float("nan")
+    return float(power_metrics(trip.p_batt_w, p, trip.dt_s)["energy_error_pct"])
 
 
 def _scores(trips: Sequence[TripData], preds: Sequence[np.ndarray]) -> dict[str, Any]:
     err = np.array([_energy_error_pct(t, p) for t, p in zip(trips, preds)])
     a = np.abs(err[np.isfinite(err)])
-    y = np.concatenate([t.p_batt_w for t in trips])
-    yhat = np.concatenate(list(preds))
-    tr = np.concatenate([np.asarray(t.mode) == "traction" for t in trips])
+    m = power_metrics(
+        np.concatenate([t.p_batt_w for t in trips]),
+        np.concatenate(list(preds)),
+        np.concatenate([t.dt_s for t in trips]),
+        np.concatenate([np.asarray(t.mode) for t in trips]),
+    )
     return {
         "trip_energy_median_abs_pct": float(np.median(a)) if a.size else float("nan"),
         "trip_energy_max_abs_pct": float(np.max(a)) if a.size else float("nan"),
-        "r2": _r2(y, yhat),
-        "r2_traction": _r2(y[tr], yhat[tr]),
-        "rmse_w": float(np.sqrt(np.mean((y - yhat) ** 2))),
+        "r2": m["r2"],
+        "r2_traction": m["r2_traction"],
+        "rmse_w": m["rmse_w"],
         "n_trips": len(trips),
         "trip_energy_error_pct": {t.name: float(e) for t, e in zip(trips, err)},
     }
