@@ -53,9 +53,21 @@ def test_check_column_names_the_first_bad_row():
 
 
 def test_limits_array_for_compiled_checks():
-    lim = bounds.limits(["length_m", "speed_kmh"])
-    assert lim.shape == (2, 4)
-    assert lim[1].tolist() == [0.0, 400.0, 0.0, 1.0]
+    """The closed intervals of the compiled check accept exactly what Bound.ok accepts, at and next to
+    each end (inclusive and exclusive), at the infinities and at NaN, for every bound of the table."""
+    names = list(BOUNDS)
+    lim = bounds.limits(names)
+    assert lim.shape == (len(names), 2)
+    assert bounds.limits(["speed_kmh"])[0].tolist() == [np.nextafter(0.0, 1.0), 400.0]  # (0, 400]
+    for (lo, hi), name in zip(lim, names):
+        b = BOUNDS[name]
+        probes = [np.nan, np.inf, -np.inf, 0.0, 1.0, -1.0]
+        for end in (b.lo, b.hi):
+            if np.isfinite(end):
+                probes += [end, np.nextafter(end, np.inf), np.nextafter(end, -np.inf)]
+        x = np.array(probes)
+        with np.errstate(invalid="ignore"):
+            assert np.array_equal((x >= lo) & (x <= hi), b.ok(x)), name
 
 
 def test_every_validator_uses_the_table(monkeypatch):

@@ -79,7 +79,7 @@ BOUNDS: dict[str, Bound] = {
     "wind_mps": Bound(-100.0, 100.0, "m/s", "a head-wind component"),
     "crr": Bound(0.0, 0.2, "", "a rolling-resistance coefficient"),
     "aux_extra_w": Bound(0.0, INF, "W", "an extra auxiliary load"),
-    # road segments (predict_segments; the compiled check reads these through segment_limits)
+    # road segments (predict_segments; the compiled check reads these through limits())
     "length_m": Bound(0.0, INF, "m", "a segment length"),
     "speed_kmh": Bound(0.0, 400.0, "km/h", "a segment speed", lo_inclusive=False),
     "grade_pct": Bound(-50.0, 50.0, "%", "a segment grade"),
@@ -140,9 +140,18 @@ def check_column(
 
 
 def limits(names) -> np.ndarray:
-    """``(len(names), 4)`` float array ``[lo, hi, lo_inclusive, hi_inclusive]`` for compiled checks."""
-    rows = [(b.lo, b.hi, float(b.lo_inclusive), float(b.hi_inclusive)) for b in (BOUNDS[n] for n in names)]
-    return np.array(rows, dtype=np.float64).reshape(-1, 4)
+    """``(len(names), 2)`` float array ``[lo, hi]`` of closed, finite intervals for compiled checks:
+    ``lo <= x <= hi`` holds exactly where :meth:`Bound.ok` does, for every float64 ``x``. An exclusive
+    end moves to the next float inside the range (no float lies between the two), an infinite end to
+    the largest finite float (so infinities fail), and NaN fails every comparison. The compiled check
+    then makes two comparisons per value and no branch on the inclusive flags."""
+    big = np.finfo(np.float64).max
+    rows = []
+    for b in (BOUNDS[n] for n in names):
+        lo = b.lo if b.lo_inclusive else np.nextafter(b.lo, np.inf)
+        hi = b.hi if b.hi_inclusive else np.nextafter(b.hi, -np.inf)
+        rows.append((min(max(lo, -big), big), min(max(hi, -big), big)))
+    return np.array(rows, dtype=np.float64).reshape(-1, 2)
 
 
 __all__ = [

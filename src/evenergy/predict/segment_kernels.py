@@ -70,19 +70,16 @@ _GL8 = np.array(
 
 @njit(cache=True, nogil=True)
 def _validate_range(L, V, Gp, T, S, I, lim, lo, hi, res):
-    """Check rows lo..hi-1 against ``lim`` (one row [lo, hi, lo inclusive, hi inclusive] per ERRORS code,
-    in code order; a value must also be finite); res = [code, row, grade min, grade max, speed max].
-    T, S, I may be empty (column absent: not checked)."""
+    """Check rows lo..hi-1 against ``lim`` (one closed, finite interval [lo, hi] per ERRORS code, in code
+    order: :func:`evenergy.bounds.limits`, where NaN and infinities fail); res = [code, row, grade min,
+    grade max, speed max]. T, S, I may be empty (column absent: not checked)."""
     n = L.shape[0]
     hasT = T.shape[0] == n
     hasS = S.shape[0] == n
     hasI = I.shape[0] == n
 
     def bad(x, c):
-        inside = (x > lim[c, 0] or (lim[c, 2] != 0.0 and x == lim[c, 0])) and (
-            x < lim[c, 1] or (lim[c, 3] != 0.0 and x == lim[c, 1])
-        )
-        return not (inside and np.isfinite(x))
+        return not (x >= lim[c, 0] and x <= lim[c, 1])
 
     gmin = np.inf
     gmax = -np.inf
