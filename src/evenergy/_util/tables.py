@@ -1,16 +1,16 @@
-"""Table interpolation shared by the physics: bilinear on a grid, and its O(1) form on uniform grids."""
+"""Table interpolation shared by the physics: bilinear on a grid, and its O(1) form on uniform grids
+(the uniform ones are :func:`evenergy._util.jitable.jitable`: the compiled chain inlines them)."""
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
+
+from evenergy._util.jitable import jitable
 
 if TYPE_CHECKING:
     from evenergy._util.typing import ArrayLike, FloatArray
-
-_inline = njit(cache=True, nogil=True, inline="always")
 
 
 def interp2(xg: FloatArray, yg: FloatArray, z: FloatArray, x: ArrayLike, y: ArrayLike) -> FloatArray:
@@ -34,29 +34,17 @@ def interp2(xg: FloatArray, yg: FloatArray, z: FloatArray, x: ArrayLike, y: Arra
     )
 
 
-@_inline
+@jitable
 def uniform_lookup2r(x0: float, rdx: float, y0: float, rdy: float, z: FloatArray, x: float, y: float) -> float:
     """Bilinear interpolation of scalar ``(x, y)`` on the uniform grid ``x0 + i dx, y0 + j dy``, given
     the reciprocal steps ``rdx = 1/dx, rdy = 1/dy`` (no division per call). Clamped at the edges.
     Scalar-only, compiled: the engines call it in their per-step loops."""
     nx = z.shape[0]
     ny = z.shape[1]
-    fx = (x - x0) * rdx
-    fy = (y - y0) * rdy
-    if fx < 0.0:
-        fx = 0.0
-    elif fx > nx - 1.0:
-        fx = nx - 1.0
-    if fy < 0.0:
-        fy = 0.0
-    elif fy > ny - 1.0:
-        fy = ny - 1.0
-    i = int(fx)
-    j = int(fy)
-    if i > nx - 2:
-        i = nx - 2
-    if j > ny - 2:
-        j = ny - 2
+    fx = min(max((x - x0) * rdx, 0.0), nx - 1.0)
+    fy = min(max((y - y0) * rdy, 0.0), ny - 1.0)
+    i = min(int(fx), nx - 2)
+    j = min(int(fy), ny - 2)
     tx = fx - i
     ty = fy - j
     z0 = z[i, j] + (z[i + 1, j] - z[i, j]) * tx
@@ -64,7 +52,7 @@ def uniform_lookup2r(x0: float, rdx: float, y0: float, rdy: float, z: FloatArray
     return z0 + (z1 - z0) * ty
 
 
-@_inline
+@jitable
 def uniform_lookup2(x0: float, dx: float, y0: float, dy: float, z: FloatArray, x: float, y: float) -> float:
     """:func:`uniform_lookup2r` given the grid steps themselves."""
     return uniform_lookup2r(x0, 1.0 / dx, y0, 1.0 / dy, z, x, y)

@@ -2,7 +2,8 @@
 
 The kernels are compiled on first use and cached (``__pycache__`` next to their modules, or
 ``NUMBA_CACHE_DIR``); compiling them all takes from half a minute to a few minutes, which a user would
-otherwise meet on the first ``simulate``, ``predict --segments`` or ``dataset``. The installation
+otherwise meet on the first ``simulate``, ``predict --segments`` or ``dataset``. The group ``single-run``
+builds the precompiled kernels of a single run (:mod:`evenergy.engine.aot`), which load without numba. The installation
 (``make`` targets through their install stamp) runs this once, so that the first command loads machine code
 instead of compiling it. Each group of kernels is compiled by calling the public function that uses it on a
 tiny input, so that the cached specialisations are exactly those the commands ask for; the groups run in
@@ -30,7 +31,11 @@ def _engine(engine: str) -> None:
 
     from evenergy.engine.simulation import PARALLEL_MIN, simulate, simulate_batch
 
-    simulate(VEHICLE, "udds", engine=engine)  # the recorded run
+    os.environ["EVENERGY_AOT"] = "0"  # the numba kernels of a recorded run (where the precompiled one is not)
+    try:
+        simulate(VEHICLE, "udds", engine=engine)
+    finally:
+        del os.environ["EVENERGY_AOT"]
     for n in (1, PARALLEL_MIN):  # the one-thread and the parallel batch kernels
         simulate_batch(VEHICLE, pd.DataFrame({"payload_kg": np.linspace(0.0, 100.0, n)}), engine=engine, cycle="udds")
 
@@ -79,7 +84,24 @@ def _calibration() -> None:
     model_battery_power(load_vehicle(VEHICLE), np.linspace(1.0, 20.0, 4), z, z, 300.0)
 
 
+def _single_run() -> None:
+    from evenergy.engine import aot
+
+    if aot.status() == "current":
+        return
+    try:
+        aot.build()
+    except Exception as e:  # no C compiler, or it failed: single runs keep the numba kernels
+        print(
+            f"warning: the precompiled single-run engine was not built ({type(e).__name__}: {e}); "
+            "single runs use the numba kernels",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
 GROUPS: dict[str, Callable[[], None]] = {
+    "single-run": _single_run,
     "backward": _backward,
     "forward": _forward,
     "segments": _segments,

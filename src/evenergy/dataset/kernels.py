@@ -17,8 +17,9 @@ import sys
 import types
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
+from evenergy._util.jitable import njit
 from evenergy._util.numba_cache import drop_stale_cache, inlined_sources
 from evenergy.engine import chain as C
 from evenergy.engine import kernels as K

@@ -13,8 +13,9 @@ import sys
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
+from evenergy._util.jitable import njit
 from evenergy._util.numba_cache import drop_stale_cache, inlined_sources
 from evenergy.engine.chain import (
     N_REC,

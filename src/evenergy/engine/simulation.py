@@ -28,8 +28,7 @@ import numpy as np
 from evenergy import bounds
 from evenergy._util.typing import ArrayLike, FloatArray
 from evenergy.cycles.cycle import Cycle
-from evenergy.engine import chain
-from evenergy.engine import kernels as K
+from evenergy.engine import aot, layout
 from evenergy.errors import SimulationError
 from evenergy.physics import auxiliary, dynamics, motor
 from evenergy.units import J_PER_KWH, RPM_TO_RADPS
@@ -48,7 +47,7 @@ PARALLEL_MIN = 8
 DEFAULT_SUBSTEPS = 10
 
 #: Columns of a single run's time series: the time, the chain's record up to the SOC, the cell SOC, a flag.
-TIMESERIES_COLUMNS = ("time_s", *chain.REC_COLUMNS[: chain.REC_COLUMNS.index("soc") + 1], "soc_cell", "infeasible")
+TIMESERIES_COLUMNS = ("time_s", *layout.REC_COLUMNS[: layout.REC_COLUMNS.index("soc") + 1], "soc_cell", "infeasible")
 
 
 @dataclass(frozen=True)
@@ -124,7 +123,7 @@ class CompiledVehicle:
 
     def with_wind_model(self, wind_model: str) -> np.ndarray:
         vp = self.vp.copy()
-        vp[K.VP_WIND_MODEL] = dynamics.WIND_MODELS[wind_model]
+        vp[layout.VP_WIND_MODEL] = dynamics.WIND_MODELS[wind_model]
         return vp
 
     def displayed_soc(self, soc_cell: ArrayLike) -> FloatArray:
@@ -154,14 +153,14 @@ class CompiledVehicle:
 
     def scenario_row(self, cond: Conditions) -> np.ndarray:
         s = self.spec
-        sc = np.zeros(K.SC_N)
-        sc[K.SC_MASS] = s.mass_kg + cond.payload_kg
-        sc[K.SC_WIND] = cond.wind_mps
-        sc[K.SC_CRR] = s.crr if cond.crr is None else cond.crr
-        sc[K.SC_SLOPE] = math.radians(cond.slope_deg)
-        sc[K.SC_TBATT] = cond.temp_c if cond.battery_temp_c is None else cond.battery_temp_c
-        sc[K.SC_SOC0] = float(self.cell_soc(cond.soc0))
-        sc[K.SC_PAUX] = float(self.aux_power_w(cond.temp_c, cond.hvac, cond.aux_extra_w))
+        sc = np.zeros(layout.SC_N)
+        sc[layout.SC_MASS] = s.mass_kg + cond.payload_kg
+        sc[layout.SC_WIND] = cond.wind_mps
+        sc[layout.SC_CRR] = s.crr if cond.crr is None else cond.crr
+        sc[layout.SC_SLOPE] = math.radians(cond.slope_deg)
+        sc[layout.SC_TBATT] = cond.temp_c if cond.battery_temp_c is None else cond.battery_temp_c
+        sc[layout.SC_SOC0] = float(self.cell_soc(cond.soc0))
+        sc[layout.SC_PAUX] = float(self.aux_power_w(cond.temp_c, cond.hvac, cond.aux_extra_w))
         return sc
 
 
@@ -187,7 +186,7 @@ def _compile_cached(spec_json: str) -> CompiledVehicle:
             spec.motor_loss_windage_share,
             spec.motor_loss_constant_share,
         )
-    vp, ocv_tbl, r_tbl = chain.vehicle_arrays(spec, lm)
+    vp, ocv_tbl, r_tbl = layout.vehicle_arrays(spec, lm)
     return CompiledVehicle(spec, vp, lm, ocv_tbl, r_tbl)
 
 
@@ -275,6 +274,17 @@ class SimulationResult:
         return self._frame
 
 
+def _record_kernels() -> Any:
+    """The kernels of a single run: the precompiled module (:mod:`evenergy.engine.aot`) when it is built
+    and current, which spares the process numba's start-up, else the numba kernels (the same functions)."""
+    module = aot.load()
+    if module is not None:
+        return module
+    from evenergy.engine import kernels
+
+    return kernels
+
+
 def simulate(
     vehicle: VehicleSpec | str,
     cycle: Any,
@@ -334,23 +344,30 @@ def simulate(
     runs = _wind_runs(tr, head_wind_mps, cond.wind_mps)
     g = tr.grade()
     accs, recs = [], []
-    soc_cell = sc[K.SC_SOC0]
+    kern = _record_kernels()
+    soc_cell = sc[layout.SC_SOC0]
     for k, (a, b, w) in enumerate(runs):
         sc_k = sc.copy()
-        sc_k[K.SC_WIND] = w
-        sc_k[K.SC_SOC0] = soc_cell
-        args = (tr.time_s[a : b + 1], tr.speed_mps[a : b + 1], g[a : b + 1], vp, sc_k, cv.loss_map.loss_w, cv.ocv_tbl)
+        sc_k[layout.SC_WIND] = w
+        sc_k[layout.SC_SOC0] = soc_cell
+        args = (
+            *(np.ascontiguousarray(x[a : b + 1], dtype=np.float64) for x in (tr.time_s, tr.speed_mps, g)),
+            vp,
+            sc_k,
+            cv.loss_map.loss_w,
+            cv.ocv_tbl,
+        )
         if engine == "backward":
-            acc, rec = K.backward_record(*args, cv.r_tbl)
+            acc, rec = kern.backward_record(*args, cv.r_tbl)
         else:
-            acc, rec = K.forward_record(*args, cv.r_tbl, substeps)
-        soc_cell = acc[K.S_SOC]
+            acc, rec = kern.forward_record(*args, cv.r_tbl, int(substeps))
+        soc_cell = acc[layout.S_SOC]
         accs.append(acc)
         recs.append(rec if k == 0 else rec[1:])
     rec = recs[0] if len(recs) == 1 else np.concatenate(recs)
     if not np.all(np.isfinite(rec)):
         raise SimulationError(f"trace '{tr.name}': the simulation produced non-finite values")
-    raw: dict[str, np.ndarray] = {name: rec[:, k] for k, name in enumerate(K.REC_COLUMNS)}
+    raw: dict[str, np.ndarray] = {name: rec[:, k] for k, name in enumerate(layout.REC_COLUMNS)}
     raw["time_s"] = tr.time_s
     raw["soc_cell"] = raw["soc"]
     raw["soc"] = cv.displayed_soc(raw["soc_cell"])
@@ -400,7 +417,7 @@ def _combine_runs(accs: list[np.ndarray], steps: list[int]) -> np.ndarray:
     out = np.zeros_like(accs[0])
     stack = np.stack(accs)
     weights = np.asarray(steps, dtype=float)
-    for k, name in enumerate(K.SUM_COLUMNS):
+    for k, name in enumerate(layout.SUM_COLUMNS):
         col = stack[:, k]
         if name == "soc_end":
             out[k] = col[-1]
@@ -436,7 +453,7 @@ ENERGY_SUMMARY = {
 
 
 def summarize(acc: np.ndarray, cv: CompiledVehicle, cond: Conditions, cycle_name: str, engine: str) -> dict[str, Any]:
-    a = dict(zip(K.SUM_COLUMNS, acc.tolist()))
+    a = dict(zip(layout.SUM_COLUMNS, acc.tolist()))
     dist_km = a["distance_m"] / 1000.0
     e_kwh = a["e_batt_j"] / J_PER_KWH
     out = {
@@ -576,18 +593,20 @@ def simulate_batch(
     _validate_scenarios(df)
     spec = cv.spec
     n = len(df["cycle"])
-    scen = np.zeros((n, K.SC_N))
-    scen[:, K.SC_MASS] = spec.mass_kg + df["payload_kg"]
-    scen[:, K.SC_WIND] = df["wind_mps"]
+    scen = np.zeros((n, layout.SC_N))
+    scen[:, layout.SC_MASS] = spec.mass_kg + df["payload_kg"]
+    scen[:, layout.SC_WIND] = df["wind_mps"]
     crr = df["crr"]
-    scen[:, K.SC_CRR] = np.where(np.isnan(crr), spec.crr, crr)
-    scen[:, K.SC_SLOPE] = np.radians(df["slope_deg"])
+    scen[:, layout.SC_CRR] = np.where(np.isnan(crr), spec.crr, crr)
+    scen[:, layout.SC_SLOPE] = np.radians(df["slope_deg"])
     tb = df["battery_temp_c"]
-    scen[:, K.SC_TBATT] = np.where(np.isnan(tb), df["temp_c"], tb)
-    scen[:, K.SC_SOC0] = cv.cell_soc(df["soc0"])
-    scen[:, K.SC_PAUX] = cv.aux_power_w(df["temp_c"], hvac, 0.0) + df["aux_extra_w"]
+    scen[:, layout.SC_TBATT] = np.where(np.isnan(tb), df["temp_c"], tb)
+    scen[:, layout.SC_SOC0] = cv.cell_soc(df["soc0"])
+    scen[:, layout.SC_PAUX] = cv.aux_power_w(df["temp_c"], hvac, 0.0) + df["aux_extra_w"]
     vp = cv.with_wind_model(wind_model)
-    out = np.zeros((n, K.N_SUM))
+    from evenergy.engine import kernels as K
+
+    out = np.zeros((n, layout.N_SUM))
     cycles = df["cycle"]
     names = pd.unique(cycles)
     for k, name in enumerate(names):
@@ -623,7 +642,7 @@ def batch_frame(out: np.ndarray, df: dict[str, np.ndarray], cv: CompiledVehicle,
     """One summary row per scenario, energies in kWh (built in one step: no per-column inserts)."""
     import pandas as pd
 
-    col = {name: out[:, k] for k, name in enumerate(K.SUM_COLUMNS)}
+    col = {name: out[:, k] for k, name in enumerate(layout.SUM_COLUMNS)}
     dist_km = col["distance_m"] / 1000.0
     e_kwh = col["e_batt_j"] / J_PER_KWH
     n = len(df["cycle"])

@@ -19,9 +19,10 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
 from evenergy import bounds as B
+from evenergy._util.jitable import njit
 from evenergy._util.numba_cache import drop_stale_cache, inlined_sources
 from evenergy.engine import chain as C
 

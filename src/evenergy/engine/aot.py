@@ -1,0 +1,178 @@
+"""The single-run engines compiled ahead of time: a C extension built once, loaded without numba.
+
+A single :func:`evenergy.engine.simulation.simulate` spends far less time in its kernel (about a
+millisecond for a UDDS) than in starting numba: importing it, setting up its CPU target and loading the
+cached machine code take well over a second of every process. So the two kernels of a single run,
+``backward_record`` and ``forward_record`` of ``evenergy.engine.kernels``, are
+also compiled ahead of time (``numba.pycc``, from the same Python functions and so the same chain) into
+an extension module that imports with numpy alone. ``evenergy warmup`` (which the installation runs)
+builds it; a single run uses it when it is there and current, and the numba kernels otherwise. Batches,
+segments and datasets keep the numba kernels (parallel, and their start-up is small beside their work).
+
+The module sits next to the numba cache (``NUMBA_CACHE_DIR/evenergy-aot``, else ``__pycache__`` beside
+this file), or in ``EVENERGY_AOT_DIR``; a manifest beside it holds the SHA-256 of every source the
+kernels inline and the numpy version it was built against, and a module whose manifest does not match
+is not loaded. ``EVENERGY_AOT=0`` turns it off. It is compiled for the machine's architecture family
+(generic code, not the build host's extensions), so a copy runs on any CPU of that family.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.machinery
+import importlib.util
+import json
+import os
+import platform
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+from types import ModuleType
+
+NAME = "evenergy_engine_aot"
+"""Name of the extension module (its ``PyInit_`` symbol)."""
+
+_ARGS = "f8[::1], f8[::1], f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1]"
+EXPORTS = {
+    "backward_record": f"Tuple((f8[::1], f8[:, ::1]))({_ARGS})",
+    "forward_record": f"Tuple((f8[::1], f8[:, ::1]))({_ARGS}, i8)",
+}
+"""Kernel of :mod:`evenergy.engine.kernels` -> its one signature (time, speed, grade, vehicle and
+scenario vectors, loss map, OCV and resistance tables; the forward one also the sub-steps)."""
+
+_MANIFEST_MAX_BYTES = 1 << 20
+_loaded: dict[str, ModuleType | None] = {}
+
+
+def directory() -> Path:
+    """Where the module is built and looked for."""
+    own = os.environ.get("EVENERGY_AOT_DIR")
+    if own:
+        return Path(own)
+    cache = os.environ.get("NUMBA_CACHE_DIR")
+    if cache:
+        return Path(cache) / "evenergy-aot"
+    return Path(__file__).with_name("__pycache__")
+
+
+def _so_name() -> str:
+    return NAME + importlib.machinery.EXTENSION_SUFFIXES[0]
+
+
+def _package_root() -> Path:
+    return Path(__file__).resolve().parents[1]
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _platform() -> dict[str, str]:
+    import numpy as np
+
+    return {"numpy": np.__version__, "python": sys.implementation.cache_tag or "", "machine": platform.machine()}
+
+
+def build(where: Path | None = None) -> Path:
+    """Compile the single-run kernels into ``where`` (default :func:`directory`); returns the module's path.
+
+    Needs numba and a C compiler. The module is compiled in a temporary folder, then the old manifest is
+    removed and the module and its new manifest are written whole (``evenergy._util.io``), in that order,
+    so that a reader never finds a partial module listed.
+    Raises OSError or the compiler's error when the build cannot be made.
+    """
+    from numba.pycc import CC
+
+    from evenergy._util.io import atomic_write_bytes, atomic_write_text
+    from evenergy._util.numba_cache import inlined_sources
+    from evenergy.engine import kernels as K
+
+    dest = Path(where) if where is not None else directory()
+    dest.mkdir(parents=True, exist_ok=True)
+    root = _package_root()
+    sources = {}
+    for f in inlined_sources(K):
+        p = Path(f).resolve()
+        sources[p.relative_to(root).as_posix()] = _digest(p)
+    with tempfile.TemporaryDirectory(prefix=".aot-", dir=dest) as tmp:
+        cc = CC(NAME)  # type: ignore[no-untyped-call]
+        cc.output_dir = tmp
+        cc.verbose = False
+        for name, sig in EXPORTS.items():
+            cc.export(name, sig)(getattr(K, name).py_func)  # type: ignore[no-untyped-call]
+        cc.compile()
+        built = Path(tmp) / _so_name()
+        if not built.is_file():
+            raise OSError(f"the ahead-of-time build wrote no {built.name} in {tmp}")
+        (dest / (NAME + ".json")).unlink(missing_ok=True)  # unlisted while the module changes
+        atomic_write_bytes(dest / built.name, built.read_bytes())
+    atomic_write_text(
+        dest / (NAME + ".json"), json.dumps({"sources": sources, **_platform()}, indent=1, sort_keys=True)
+    )
+    _loaded.clear()
+    return dest / _so_name()
+
+
+def status(where: Path | None = None) -> str:
+    """``"current"`` when the module in ``where`` (default :func:`directory`) matches this installation,
+    else why it does not (``"missing"``, ``"stale: <file>"``, ...)."""
+    dest = Path(where) if where is not None else directory()
+    so, manifest = dest / _so_name(), dest / (NAME + ".json")
+    if not (so.is_file() and manifest.is_file()):
+        return "missing"
+    try:
+        if manifest.stat().st_size > _MANIFEST_MAX_BYTES:
+            return "stale: oversized manifest"
+        info = json.loads(manifest.read_text())
+        if not isinstance(info, dict) or not isinstance(info.get("sources"), dict):
+            return "stale: unreadable manifest"
+        for key, value in _platform().items():
+            if info.get(key) != value:
+                return f"stale: built for {key} {info.get(key)}"
+        root = _package_root()
+        for rel, digest in info["sources"].items():
+            p = (root / str(rel)).resolve()
+            if root not in p.parents or not p.is_file() or _digest(p) != digest:
+                return f"stale: {rel}"
+    except (OSError, ValueError):
+        return "stale: unreadable manifest"
+    return "current"
+
+
+def load(where: Path | None = None) -> ModuleType | None:
+    """The compiled module, or None (missing, stale, turned off by ``EVENERGY_AOT=0``, or not loadable):
+    the caller then uses the numba kernels. Checked once per process and directory."""
+    if os.environ.get("EVENERGY_AOT", "1") == "0":
+        return None
+    dest = Path(where) if where is not None else directory()
+    key = str(dest)
+    if key not in _loaded:
+        module: ModuleType | None = None
+        if status(dest) == "current":
+            try:
+                loader = importlib.machinery.ExtensionFileLoader(NAME, str(dest / _so_name()))
+                spec = importlib.util.spec_from_file_location(NAME, dest / _so_name(), loader=loader)
+                if spec is not None:
+                    module = importlib.util.module_from_spec(spec)
+                    loader.exec_module(module)
+            except (ImportError, OSError):
+                module = None
+        _loaded[key] = module
+    return _loaded[key]
+
+
+def remove(where: Path | None = None) -> None:
+    """Delete the built module and its manifest (the numba kernels are then used)."""
+    dest = Path(where) if where is not None else directory()
+    for f in (dest / (NAME + ".json"), dest / _so_name()):
+        f.unlink(missing_ok=True)
+    _loaded.pop(str(dest), None)
+
+
+def have_compiler() -> bool:
+    """Whether a C compiler is on the path (what :func:`build` needs besides numba)."""
+    return any(shutil.which(c) for c in (os.environ.get("CC", ""), "cc", "gcc", "clang") if c)
+
+
+__all__ = ["NAME", "EXPORTS", "directory", "build", "status", "load", "remove", "have_compiler"]
