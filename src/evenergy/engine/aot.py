@@ -30,6 +30,9 @@ import tempfile
 from pathlib import Path
 from types import ModuleType
 
+from evenergy._util.io import read_text_bounded
+from evenergy.errors import EvEnergyError
+
 NAME = "evenergy_engine_aot"
 """Name of the extension module (its ``PyInit_`` symbol)."""
 
@@ -60,6 +63,12 @@ def _so_name() -> str:
     return NAME + importlib.machinery.EXTENSION_SUFFIXES[0]
 
 
+def _files(where: Path | None) -> tuple[Path, Path, Path]:
+    """The folder (``where``, default :func:`directory`), the module and the manifest in it."""
+    dest = Path(where) if where is not None else directory()
+    return dest, dest / _so_name(), dest / (NAME + ".json")
+
+
 def _package_root() -> Path:
     return Path(__file__).resolve().parents[1]
 
@@ -88,7 +97,7 @@ def build(where: Path | None = None) -> Path:
     from evenergy._util.numba_cache import inlined_sources
     from evenergy.engine import kernels as K
 
-    dest = Path(where) if where is not None else directory()
+    dest, so, manifest = _files(where)
     dest.mkdir(parents=True, exist_ok=True)
     root = _package_root()
     sources = {}
@@ -105,26 +114,21 @@ def build(where: Path | None = None) -> Path:
         built = Path(tmp) / _so_name()
         if not built.is_file():
             raise OSError(f"the ahead-of-time build wrote no {built.name} in {tmp}")
-        (dest / (NAME + ".json")).unlink(missing_ok=True)  # unlisted while the module changes
-        atomic_write_bytes(dest / built.name, built.read_bytes())
-    atomic_write_text(
-        dest / (NAME + ".json"), json.dumps({"sources": sources, **_platform()}, indent=1, sort_keys=True)
-    )
+        manifest.unlink(missing_ok=True)  # unlisted while the module changes
+        atomic_write_bytes(so, built.read_bytes())
+    atomic_write_text(manifest, json.dumps({"sources": sources, **_platform()}, indent=1, sort_keys=True))
     _loaded.clear()
-    return dest / _so_name()
+    return so
 
 
 def status(where: Path | None = None) -> str:
     """``"current"`` when the module in ``where`` (default :func:`directory`) matches this installation,
     else why it does not (``"missing"``, ``"stale: <file>"``, ...)."""
-    dest = Path(where) if where is not None else directory()
-    so, manifest = dest / _so_name(), dest / (NAME + ".json")
+    _, so, manifest = _files(where)
     if not (so.is_file() and manifest.is_file()):
         return "missing"
     try:
-        if manifest.stat().st_size > _MANIFEST_MAX_BYTES:
-            return "stale: oversized manifest"
-        info = json.loads(manifest.read_text())
+        info = json.loads(read_text_bounded(manifest, what="manifest", limit=_MANIFEST_MAX_BYTES))
         if not isinstance(info, dict) or not isinstance(info.get("sources"), dict):
             return "stale: unreadable manifest"
         for key, value in _platform().items():
@@ -135,6 +139,8 @@ def status(where: Path | None = None) -> str:
             p = (root / str(rel)).resolve()
             if root not in p.parents or not p.is_file() or _digest(p) != digest:
                 return f"stale: {rel}"
+    except EvEnergyError:
+        return "stale: oversized manifest"
     except (OSError, ValueError):
         return "stale: unreadable manifest"
     return "current"
@@ -145,14 +151,14 @@ def load(where: Path | None = None) -> ModuleType | None:
     the caller then uses the numba kernels. Checked once per process and directory."""
     if os.environ.get("EVENERGY_AOT", "1") == "0":
         return None
-    dest = Path(where) if where is not None else directory()
+    dest, so, _ = _files(where)
     key = str(dest)
     if key not in _loaded:
         module: ModuleType | None = None
         if status(dest) == "current":
             try:
-                loader = importlib.machinery.ExtensionFileLoader(NAME, str(dest / _so_name()))
-                spec = importlib.util.spec_from_file_location(NAME, dest / _so_name(), loader=loader)
+                loader = importlib.machinery.ExtensionFileLoader(NAME, str(so))
+                spec = importlib.util.spec_from_file_location(NAME, so, loader=loader)
                 if spec is not None:
                     module = importlib.util.module_from_spec(spec)
                     loader.exec_module(module)
@@ -164,8 +170,8 @@ def load(where: Path | None = None) -> ModuleType | None:
 
 def remove(where: Path | None = None) -> None:
     """Delete the built module and its manifest (the numba kernels are then used)."""
-    dest = Path(where) if where is not None else directory()
-    for f in (dest / (NAME + ".json"), dest / _so_name()):
+    dest, so, manifest = _files(where)
+    for f in (manifest, so):
         f.unlink(missing_ok=True)
     _loaded.pop(str(dest), None)
 
