@@ -204,10 +204,13 @@ def regen_bound(p_wheel, w_m, t_env, fade, vp, p_aux_const, cc):
     are lim_e + a looked-up loss, so it is at least lim_e + the map's smallest loss
     ``cc[CC_LOSS_FLOOR]``. Where cap0 <= lim_e, or where the braking demand at the shaft is within that
     bound, the split with cap0 is the chain's to the last bit (the same functions on the same operands);
-    elsewhere (the second value True) the chain's fixed point must run."""
+    elsewhere (the second value 1.0, else 0.0) the chain's fixed point must run. The flag is a float: a
+    boolean carried out of the caller's braking branch kept the compiler from turning that branch into
+    selects, which cost a quarter of the segment kernel's time on random grades."""
     cap = min(vp[C.VP_TREGEN] * w_m, vp[C.VP_PREGEN], t_env * w_m) * fade
     lim_e = cc[CC_ACCEPT] + p_aux_const
-    return cap, (p_wheel < 0.0) & (cap > lim_e) & (p_wheel < -((lim_e + cc[CC_LOSS_FLOOR]) / vp[C.VP_ETA_TR]))
+    thr = -((lim_e + cc[CC_LOSS_FLOOR]) / vp[C.VP_ETA_TR])
+    return cap, 1.0 if (p_wheel < 0.0 and cap > lim_e and p_wheel < thr) else 0.0
 
 
 @_jit
@@ -227,7 +230,7 @@ def p_elec_cc(v, f, vp, loss, bat, p_aux_const, cc):
     w_m, r_w, t_env, fade = C.motor_point(v, vp)
     p_wheel = C.wheel_power(f, v)
     cap, full = regen_bound(p_wheel, w_m, t_env, fade, vp, p_aux_const, cc)
-    if full:
+    if full > 0.0:
         cap = C.regen_capacity(w_m, r_w, t_env, fade, bat[B_SOC], bat[B_OCV], bat[B_RES], p_aux_const, vp, loss)
     _, _, p_me = C.motor_from_shaft(motor_drive(p_wheel, cap, vp), w_m, r_w, vp, loss)
     return p_me
@@ -235,12 +238,13 @@ def p_elec_cc(v, f, vp, loss, bat, p_aux_const, cc):
 
 @_jit
 def p_elec_fast(v, f, vp, loss, p_aux_const, cc):
-    """:func:`p_elec_cc` without the fixed point: ``(p_me, full)``, p_me exact where ``full`` is False.
-    The braking quantities (envelope, fade, capacity) are evaluated for braking demands only."""
+    """:func:`p_elec_cc` without the fixed point: ``(p_me, full)``, p_me exact where ``full`` is 0.0 (1.0:
+    the fixed point must run). The braking quantities (envelope, fade, capacity) are evaluated for braking
+    demands only."""
     w_m = C.motor_speed(v, vp[C.VP_R], vp[C.VP_G])
     r_w = 1.0 / w_m if w_m > 1e-6 else 0.0
     p_wheel = C.wheel_power(f, v)
-    full = False
+    full = 0.0
     if p_wheel >= 0.0:
         p_mm = C.traction_shaft_power(p_wheel, vp[C.VP_ETA_TR])
     else:
@@ -397,7 +401,7 @@ def _segment_flags(v, f, f_r0, f_g, p_me, paux, stops, vp, sc, loss, bat, cc):
         # start: force and speed both rise to the peak, the envelope falls: the peak is the worst point
         fa = road_force(v, sc[SG_ACC], f_r0, f_g, vp, sc)
         p_a, full = p_elec_fast(v, fa, vp, loss, paux, cc)
-        if full:
+        if full > 0.0:
             p_a = p_elec_cc(v, fa, vp, loss, bat, paux, cc)
         fl |= _point_flags(v, fa, p_a, paux, vp, sc, loss, bat)[0]
         # stop: the braking force is largest at standstill, where drag and the B v term vanish
@@ -407,38 +411,87 @@ def _segment_flags(v, f, f_r0, f_g, p_me, paux, stops, vp, sc, loss, bat, cc):
     return fl, min(p_me, p_max) if p_me > 0.0 else p_me
 
 
+@_jit
+def _cruise_energy(p_me, tc, e_st, paux, t):
+    """Energy (Wh) of a segment from its cruise's motor power (W) and time (s), its stops' energy (J) and
+    the auxiliaries (W) over its duration (s)."""
+    return (p_me * tc + e_st + paux * t) * (1.0 / 3600.0)
+
+
 @njit(cache=True, nogil=True, parallel=True, fastmath=True)
-def _segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc, want):
+def _segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
+    """Energies: rows energy (Wh), consumption (Wh/km), duration (s), exact where the second value (a
+    count) is zero, else after :func:`_segments_redo`."""
     n = L.shape[0]
-    out = np.empty((4 if want else 3, n))
-    flags = np.zeros(n if want else 0, dtype=np.uint8)
-    redo = np.zeros(n, dtype=np.uint8)
+    out = np.empty((3, n))
     hasT = T.shape[0] == n
     hasS = S.shape[0] == n
     hasI = I.shape[0] == n
     kd = 0.5 / sc[SG_ACC] + 0.5 / sc[SG_DEC]
     kt = 1.0 / sc[SG_ACC] + 1.0 / sc[SG_DEC]
-    for k in range(2):
-        # pass 0: every segment, the fixed point of the regeneration capacity left out (no inner loop);
-        # pass 1: the cruises whose regeneration the battery's charge limit may lower, with it
-        for i in prange(n):
-            if k == 1 and not redo[i]:
-                continue
-            v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
-            f = road_force(v, 0.0, f_r0, f_g, vp, sc)
-            if k == 0:
-                p_me, full = p_elec_fast(v, f, vp, loss, paux, cc)
-                redo[i] = full
-                out[2, i] = t
-            else:
-                p_me = p_elec_cc(v, f, vp, loss, bat, paux, cc)
-            ei = (p_me * tc + e_st + paux * t) * (1.0 / 3600.0)
+    # 1: every segment, the fixed point of the regeneration capacity left out, and a count of the cruises
+    # whose regeneration the battery's charge limit may lower. The body holds no inner loop and stores no
+    # per-segment mark, so that its braking branch becomes selects: with the fixed point in the body it took
+    # 1.4x the time, with a mark stored 1.1x.
+    n_redo = 0.0
+    for i in prange(n):
+        v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
+        p_me, full = p_elec_fast(v, road_force(v, 0.0, f_r0, f_g, vp, sc), vp, loss, paux, cc)
+        n_redo += full
+        ei = _cruise_energy(p_me, tc, e_st, paux, t)
+        out[0, i] = ei
+        out[1, i] = ei * 1000.0 / L[i] if L[i] > 0.0 else np.nan
+        out[2, i] = t
+    return out, n_redo
+
+
+@njit(cache=True, nogil=True, parallel=True, fastmath=True)
+def _segments_redo(out, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
+    """The second pass of :func:`_segments`, where its count is not zero (e.g. near a full battery): the
+    cruises whose regeneration the battery's charge limit may lower, again, with the chain's fixed point.
+    A kernel of its own, so that the compiler cannot fuse it into the first pass's loop."""
+    n = L.shape[0]
+    hasT = T.shape[0] == n
+    hasS = S.shape[0] == n
+    hasI = I.shape[0] == n
+    kd = 0.5 / sc[SG_ACC] + 0.5 / sc[SG_DEC]
+    kt = 1.0 / sc[SG_ACC] + 1.0 / sc[SG_DEC]
+    for i in prange(n):
+        v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
+        f = road_force(v, 0.0, f_r0, f_g, vp, sc)
+        _, full = p_elec_fast(v, f, vp, loss, paux, cc)
+        if full > 0.0:
+            ei = _cruise_energy(p_elec_cc(v, f, vp, loss, bat, paux, cc), tc, e_st, paux, t)
             out[0, i] = ei
             out[1, i] = ei * 1000.0 / L[i] if L[i] > 0.0 else np.nan
-            if want:
-                fl, p_lim = _segment_flags(v, f, f_r0, f_g, p_me, paux, hasS and S[i] > 0.0, vp, sc, loss, bat, cc)
-                flags[i] = fl
-                out[3, i] = ei - (p_me - p_lim) * tc * (1.0 / 3600.0)
+    return out
+
+
+@njit(cache=True, nogil=True, parallel=True, fastmath=True)
+def _segments_flagged(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
+    """:func:`_segments` with the limited energy (Wh) as a fourth row, and the flags. One loop: the flags'
+    points cost more than the fixed point's branch does."""
+    n = L.shape[0]
+    out = np.empty((4, n))
+    flags = np.zeros(n, dtype=np.uint8)
+    hasT = T.shape[0] == n
+    hasS = S.shape[0] == n
+    hasI = I.shape[0] == n
+    kd = 0.5 / sc[SG_ACC] + 0.5 / sc[SG_DEC]
+    kt = 1.0 / sc[SG_ACC] + 1.0 / sc[SG_DEC]
+    for i in prange(n):
+        v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
+        f = road_force(v, 0.0, f_r0, f_g, vp, sc)
+        p_me, full = p_elec_fast(v, f, vp, loss, paux, cc)
+        if full > 0.0:
+            p_me = p_elec_cc(v, f, vp, loss, bat, paux, cc)
+        ei = _cruise_energy(p_me, tc, e_st, paux, t)
+        out[0, i] = ei
+        out[1, i] = ei * 1000.0 / L[i] if L[i] > 0.0 else np.nan
+        out[2, i] = t
+        fl, p_lim = _segment_flags(v, f, f_r0, f_g, p_me, paux, hasS and S[i] > 0.0, vp, sc, loss, bat, cc)
+        flags[i] = fl
+        out[3, i] = ei - (p_me - p_lim) * tc * (1.0 / 3600.0)
     return out, flags
 
 
@@ -450,7 +503,13 @@ def segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat=None, flags=False):
     FLAG_* bits of each segment (motor envelope or speed, battery discharge power or current, adhesion; at
     the cruise, at the peak of a start and, for adhesion, at the end of a stop), else an empty array."""
     bat = NO_BATTERY_STATE if bat is None else bat
-    return _segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, call_constants(vp, loss, bat), bool(flags))
+    args = (L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, call_constants(vp, loss, bat))
+    if flags:
+        return _segments_flagged(*args)
+    out, n_redo = _segments(*args)
+    if n_redo > 0.0:
+        out = _segments_redo(out, *args)
+    return out, np.zeros(0, dtype=np.uint8)
 
 
 # --- SOC along a route ----------------------------------------------------------------------------------
@@ -483,7 +542,7 @@ def _routes(order, starts, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bats, soc0,
             cc[CC_ACCEPT] = C.charge_acceptance(soc, ocv, res, vp)
             v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
             p_me = p_elec_cc(v, road_force(v, 0.0, f_r0, f_g, vp, sc), vp, loss, bat, paux, cc)
-            out[0, i] = (p_me * tc + e_st + paux * t) * (1.0 / 3600.0)
+            out[0, i] = _cruise_energy(p_me, tc, e_st, paux, t)
             out[1, i] = soc
             # charge drawn: the cruise at its terminal power, the stops and idling at their mean power
             cur, _ = C.current_from_power(p_me + paux, ocv, res)
