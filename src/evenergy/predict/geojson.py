@@ -15,30 +15,12 @@ values, and the stops as Point features). :func:`write_geojson` writes either at
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
 
+from evenergy._util.jsonsafe import json_safe
 from evenergy.errors import SimulationError
-
-
-def _clean(o):
-    """JSON-safe: numpy scalars to Python, non-finite floats to None."""
-    if isinstance(o, dict):
-        return {str(k): _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    if isinstance(o, np.ndarray):
-        return [_clean(v) for v in o.tolist()]
-    if isinstance(o, (np.floating, float)):
-        x = float(o)
-        return x if math.isfinite(x) else None
-    if isinstance(o, np.integer):
-        return int(o)
-    if isinstance(o, np.bool_):
-        return bool(o)
-    return o
 
 
 def trip_geojson(pred) -> dict:
@@ -69,7 +51,7 @@ def trip_geojson(pred) -> dict:
         "geometry": {"type": "LineString", "coordinates": coords},
         "properties": props,
     }
-    return _clean({"type": "FeatureCollection", "features": [feat]})
+    return json_safe({"type": "FeatureCollection", "features": [feat]})
 
 
 def write_geojson(obj: dict, path) -> Path:
@@ -78,7 +60,7 @@ def write_geojson(obj: dict, path) -> Path:
 
     path = Path(path)
     with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(_clean(obj), separators=(",", ":"), allow_nan=False), encoding="utf-8")
+        tmp.write_text(json.dumps(json_safe(obj), separators=(",", ":"), allow_nan=False), encoding="utf-8")
     return path
 
 

@@ -85,6 +85,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from evenergy._util.jsonsafe import json_safe
 from evenergy.errors import EvEnergyError, FitError
 from evenergy.realworld.model import _Stack, _stack_power, model_battery_power, torque_inputs, torque_vehicle
 from evenergy.realworld.trips import TripData, load_trips, prepare_trip
@@ -626,14 +627,14 @@ class CalibrationResult:
         if val is not None:
             val["overall"].update(
                 {
-                    k: _clean(self.validation.overall[k])
+                    k: json_safe(self.validation.overall[k])
                     for k in ("trip_energy_median_abs_pct", "trip_energy_max_abs_pct", "rmse_traction_w")
                 }
             )
         return {
             "vehicle": self.vehicle.name,
             "base_vehicle": self.base_vehicle,
-            "parameters": _clean(self.parameters),
+            "parameters": json_safe(self.parameters),
             "hvac": self.hvac,
             "temperature_model": {
                 "crr_temp_coeff_per_k": self.temperature.crr_temp_coeff_per_k,
@@ -642,16 +643,16 @@ class CalibrationResult:
             },
             "train_trips": self.train_trips,
             "validate_trips": self.validate_trips,
-            "fit": _clean(self.fit),
+            "fit": json_safe(self.fit),
             "validation": val,
-            "baseline": _clean(self.baseline),
+            "baseline": json_safe(self.baseline),
             "provenance": self.provenance,
             "signals_used": list(self.signals),
-            "hvac_identification": _clean(self.hvac_report),
+            "hvac_identification": json_safe(self.hvac_report),
             "warnings": list(self.warnings),
             "fixed_parameters": dict(self.fixed),
             "interval_widening": self.interval_widening,
-            "trip_energy_error_pct": _clean(self.interval_residuals_pct()) or [],
+            "trip_energy_error_pct": json_safe(self.interval_residuals_pct()) or [],
             **({"residual": self.residual.to_dict()} if self.residual is not None else {}),
         }
 
@@ -754,20 +755,6 @@ class CalibrationResult:
             "the 1 Hz residuals; the full record is in the sidecar .calibration.json."
         )
         return "\n".join(head) + "\n" + dumps_toml(self.vehicle.to_dict(), comments)
-
-
-def _clean(obj):
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        return float(obj) if math.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.ndarray):
-        return _clean(obj.tolist())
-    return obj
 
 
 def _bounds_for(spec, names):
@@ -950,7 +937,7 @@ def _fit_parameters(
         "residual_lag1_autocorrelation": r1,
         "loss": "soft_l1",
         "f_scale_w": F_SCALE_W,
-        "correlation": _clean(cov / np.outer(np.where(std > 0, std, np.nan), np.where(std > 0, std, np.nan))),
+        "correlation": json_safe(cov / np.outer(np.where(std > 0, std, np.nan), np.where(std > 0, std, np.nan))),
         "parameter_order": list(names),
     }
     return spec, params, fit, tmod

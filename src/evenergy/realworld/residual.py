@@ -25,13 +25,13 @@ from the calibrated vehicle file alone.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from evenergy._util.jsonsafe import json_safe
 from evenergy.realworld.trips import TripData
 from evenergy.realworld.validation import power_metrics
 
@@ -130,18 +130,6 @@ def _scores(trips: Sequence[TripData], preds: Sequence[np.ndarray]) -> dict[str,
     }
 
 
-def _clean(obj):
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
-
-
 @dataclass
 class ResidualReport:
     """What a learned residual adds to the calibrated physics (module docstring).
@@ -165,7 +153,7 @@ class ResidualReport:
     model: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        return _clean(
+        return json_safe(
             {
                 "kept": self.kept,
                 "reason": self.reason,

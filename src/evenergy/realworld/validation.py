@@ -28,7 +28,6 @@ regeneration coasting; eq. 16 ``exp2`` and ``poly1``, Table 7) and the accelerat
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,6 +36,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from evenergy._util.jsonsafe import json_safe
 from evenergy.errors import FitError, LogFormatError
 from evenergy.realworld.trips import (  # trip preparation, also importable from here as before
     MAX_LAG_S,
@@ -171,8 +171,8 @@ class ValidationResult:
     def to_dict(self) -> dict[str, Any]:
         """The JSON form: ``{"overall": {...}, "trips": [{...}, ...]}`` (keys as documented)."""
         return {
-            "overall": {k: _clean(self.overall.get(k)) for k in OVERALL_KEYS},
-            "trips": [{k: _clean(t.get(k)) for k in TRIP_KEYS} for t in self.trips],
+            "overall": {k: json_safe(self.overall.get(k)) for k in OVERALL_KEYS},
+            "trips": [{k: json_safe(t.get(k)) for k in TRIP_KEYS} for t in self.trips],
         }
 
     @property
@@ -196,14 +196,6 @@ class ValidationResult:
             f"median |error| {o['trip_energy_median_abs_pct']:.2f} %, max |error| {o['trip_energy_max_abs_pct']:.2f} %"
         )
         return "\n".join(lines)
-
-
-def _clean(v):
-    if isinstance(v, (np.floating, float)):
-        return float(v) if math.isfinite(v) else None
-    if isinstance(v, np.integer):
-        return int(v)
-    return v
 
 
 def overall_metrics(frames: Iterable[pd.DataFrame], trip_rows: list[dict], pred_col: str = "p_batt_w") -> dict:
