@@ -52,10 +52,19 @@ def _segments() -> None:
     import pandas as pd
 
     from evenergy.predict.segments import predict_segments
+    from evenergy.vehicle.spec import load_vehicle
 
     segs = pd.DataFrame({"length_m": [100.0, 250.0], "speed_kmh": [50.0, 90.0], "grade_pct": [0.0, 2.0]})
-    predict_segments(segs, VEHICLE)
-    predict_segments(segs.assign(temp_c=[5.0, 30.0], stops=[1.0, 0.0], idle_s=[10.0, 0.0]), VEHICLE)
+    more = {"temp_c": [5.0, 30.0], "stops": [1.0, 0.0], "idle_s": [10.0, 0.0]}
+    # a battery that accepts less than the motor regenerates, on a descent: the energies' second pass (the
+    # regeneration fixed point), which runs only where the first finds such segments
+    weak = load_vehicle(VEHICLE).model_copy(update={"battery_max_charge_power_kw": 10.0})
+    down = segs.assign(grade_pct=[-8.0, -8.0])
+    for flags in (True, False):  # the energies with the feasibility flags (the default) and without
+        predict_segments(segs, VEHICLE, flags=flags)
+        predict_segments(segs.assign(**more), VEHICLE, flags=flags)
+    predict_segments(down, weak, flags=False)
+    predict_segments(down.assign(**more), weak, flags=False)
     predict_segments(segs.assign(route_id=["a", "a"]), VEHICLE)  # the state-of-charge chain of a route
 
 
