@@ -412,6 +412,24 @@ def _segment_flags(v, f, f_r0, f_g, p_me, paux, stops, vp, sc, loss, bat, cc):
 
 
 @_jit
+def _call_setup(L, T, S, I, sc):
+    """Which optional columns a call has (temp_c, stops, idle_s: each an array as long as the lengths, else
+    empty) and the stops' constants: kd (m of a stop per (m/s)^2 of its peak speed) and kt (s of a stop per
+    m/s of its peak speed), from the call's acceleration and deceleration."""
+    n = L.shape[0]
+    kd = 0.5 / sc[SG_ACC] + 0.5 / sc[SG_DEC]
+    kt = 1.0 / sc[SG_ACC] + 1.0 / sc[SG_DEC]
+    return T.shape[0] == n, S.shape[0] == n, I.shape[0] == n, kd, kt
+
+
+@_jit
+def _put_energy(out, i, ei, L):
+    """Segment i's energy (Wh) and consumption (Wh/km, NaN for a zero length) into the rows 0 and 1 of out."""
+    out[0, i] = ei
+    out[1, i] = ei * 1000.0 / L[i] if L[i] > 0.0 else np.nan
+
+
+@_jit
 def _cruise_energy(p_me, tc, e_st, paux, t):
     """Energy (Wh) of a segment from its cruise's motor power (W) and time (s), its stops' energy (J) and
     the auxiliaries (W) over its duration (s)."""
@@ -424,11 +442,7 @@ def _segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
     count) is zero, else after :func:`_segments_redo`."""
     n = L.shape[0]
     out = np.empty((3, n))
-    hasT = T.shape[0] == n
-    hasS = S.shape[0] == n
-    hasI = I.shape[0] == n
-    kd = 0.5 / sc[SG_ACC] + 0.5 / sc[SG_DEC]
-    kt = 1.0 / sc[SG_ACC] + 1.0 / sc[SG_DEC]
+    hasT, hasS, hasI, kd, kt = _call_setup(L, T, S, I, sc)
     # 1: every segment, the fixed point of the regeneration capacity left out, and a count of the cruises
     # whose regeneration the battery's charge limit may lower. The body holds no inner loop and stores no
     # per-segment mark, so that its braking branch becomes selects: with the fixed point in the body it took
@@ -439,8 +453,7 @@ def _segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
         p_me, full = p_elec_fast(v, road_force(v, 0.0, f_r0, f_g, vp, sc), vp, loss, paux, cc)
         n_redo += full
         ei = _cruise_energy(p_me, tc, e_st, paux, t)
-        out[0, i] = ei
-        out[1, i] = ei * 1000.0 / L[i] if L[i] > 0.0 else np.nan
+        _put_energy(out, i, ei, L)
         out[2, i] = t
     return out, n_redo
 
@@ -451,19 +464,14 @@ def _segments_redo(out, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
     cruises whose regeneration the battery's charge limit may lower, again, with the chain's fixed point.
     A kernel of its own, so that the compiler cannot fuse it into the first pass's loop."""
     n = L.shape[0]
-    hasT = T.shape[0] == n
-    hasS = S.shape[0] == n
-    hasI = I.shape[0] == n
-    kd = 0.5 / sc[SG_ACC] + 0.5 / sc[SG_DEC]
-    kt = 1.0 / sc[SG_ACC] + 1.0 / sc[SG_DEC]
+    hasT, hasS, hasI, kd, kt = _call_setup(L, T, S, I, sc)
     for i in prange(n):
         v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
         f = road_force(v, 0.0, f_r0, f_g, vp, sc)
         _, full = p_elec_fast(v, f, vp, loss, paux, cc)
         if full > 0.0:
             ei = _cruise_energy(p_elec_cc(v, f, vp, loss, bat, paux, cc), tc, e_st, paux, t)
-            out[0, i] = ei
-            out[1, i] = ei * 1000.0 / L[i] if L[i] > 0.0 else np.nan
+            _put_energy(out, i, ei, L)
     return out
 
 
@@ -474,11 +482,7 @@ def _segments_flagged(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
     n = L.shape[0]
     out = np.empty((4, n))
     flags = np.zeros(n, dtype=np.uint8)
-    hasT = T.shape[0] == n
-    hasS = S.shape[0] == n
-    hasI = I.shape[0] == n
-    kd = 0.5 / sc[SG_ACC] + 0.5 / sc[SG_DEC]
-    kt = 1.0 / sc[SG_ACC] + 1.0 / sc[SG_DEC]
+    hasT, hasS, hasI, kd, kt = _call_setup(L, T, S, I, sc)
     for i in prange(n):
         v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
         f = road_force(v, 0.0, f_r0, f_g, vp, sc)
@@ -486,8 +490,7 @@ def _segments_flagged(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
         if full > 0.0:
             p_me = p_elec_cc(v, f, vp, loss, bat, paux, cc)
         ei = _cruise_energy(p_me, tc, e_st, paux, t)
-        out[0, i] = ei
-        out[1, i] = ei * 1000.0 / L[i] if L[i] > 0.0 else np.nan
+        _put_energy(out, i, ei, L)
         out[2, i] = t
         fl, p_lim = _segment_flags(v, f, f_r0, f_g, p_me, paux, hasS and S[i] > 0.0, vp, sc, loss, bat, cc)
         flags[i] = fl
@@ -522,11 +525,7 @@ def _routes(order, starts, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bats, soc0,
     full battery) at the SOC where the segment starts. Rows: energy (Wh), cell SOC at the start, at the end."""
     n = L.shape[0]
     out = np.empty((3, n))
-    hasT = T.shape[0] == n
-    hasS = S.shape[0] == n
-    hasI = I.shape[0] == n
-    kd = 0.5 / sc[SG_ACC] + 0.5 / sc[SG_DEC]
-    kt = 1.0 / sc[SG_ACC] + 1.0 / sc[SG_DEC]
+    hasT, hasS, hasI, kd, kt = _call_setup(L, T, S, I, sc)
     nr = starts.shape[0] - 1
     for r in prange(nr):
         soc = soc0[r]
