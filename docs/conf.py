@@ -82,6 +82,7 @@ nitpick_ignore = [
     ("py:mod", "evenergy.dataset.build"),
     ("py:mod", "evenergy.engine.kernels"),
     ("py:mod", "evenergy.physics"),
+    ("py:mod", "evenergy.predict.segment_kernels"),
     ("py:mod", "evenergy.vehicle.priors"),
 ]
 nitpick_ignore_regex = [

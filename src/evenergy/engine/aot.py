@@ -14,6 +14,11 @@ this file), or in ``EVENERGY_AOT_DIR``; a manifest beside it holds the SHA-256 o
 kernels inline and the numpy version it was built against, and a module whose manifest does not match
 is not loaded. ``EVENERGY_AOT=0`` turns it off. It is compiled for the machine's architecture family
 (generic code, not the build host's extensions), so a copy runs on any CPU of that family.
+
+The same machinery builds other such modules, each a :class:`Unit` (a name, the kernel module whose
+functions it exports, their signatures): every function here takes the unit, the single run's
+(:data:`ENGINE`) by default. The segment kernels' unit is
+:data:`evenergy.predict.segment_layout.SEGMENTS`.
 """
 
 from __future__ import annotations
@@ -27,25 +32,48 @@ import platform
 import shutil
 import sys
 import tempfile
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
 
 from evenergy._util.io import read_text_bounded
 from evenergy.errors import EvEnergyError
 
-NAME = "evenergy_engine_aot"
-"""Name of the extension module (its ``PyInit_`` symbol)."""
+
+@dataclass(frozen=True)
+class Unit:
+    """One precompiled module: its name (the ``PyInit_`` symbol), the kernel module whose functions it
+    exports (imported only to build it), and export name -> (function of that module, signature).
+    ``use_nrt=False`` builds it without numba's runtime: its functions then allocate nothing (outputs
+    are passed in) and carry no reference counts on the arrays they touch, which in a loop that hands
+    arrays to inlined helpers costs more than the work (measured 2.6x on the segment kernel)."""
+
+    name: str
+    kernels: str
+    exports: dict[str, tuple[str, str]] = field(hash=False)
+    use_nrt: bool = True
+
 
 _ARGS = "f8[::1], f8[::1], f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1]"
-EXPORTS = {
-    "backward_record": f"Tuple((f8[::1], f8[:, ::1]))({_ARGS})",
-    "forward_record": f"Tuple((f8[::1], f8[:, ::1]))({_ARGS}, i8)",
-}
-"""Kernel of :mod:`evenergy.engine.kernels` -> its one signature (time, speed, grade, vehicle and
-scenario vectors, loss map, OCV and resistance tables; the forward one also the sub-steps)."""
+ENGINE = Unit(
+    "evenergy_engine_aot",
+    "evenergy.engine.kernels",
+    {
+        "backward_record": ("backward_record", f"Tuple((f8[::1], f8[:, ::1]))({_ARGS})"),
+        "forward_record": ("forward_record", f"Tuple((f8[::1], f8[:, ::1]))({_ARGS}, i8)"),
+    },
+)
+"""The single run: kernels of :mod:`evenergy.engine.kernels` and their one signature each (time, speed,
+grade, vehicle and scenario vectors, loss map, OCV and resistance tables; the forward one also the
+sub-steps)."""
+
+NAME = ENGINE.name
+"""Name of the single run's extension module."""
+EXPORTS = {k: sig for k, (_, sig) in ENGINE.exports.items()}
+"""The single run's kernels -> their signatures."""
 
 _MANIFEST_MAX_BYTES = 1 << 20
-_loaded: dict[str, ModuleType | None] = {}
+_loaded: dict[tuple[str, str], ModuleType | None] = {}
 
 
 def directory() -> Path:
@@ -59,14 +87,14 @@ def directory() -> Path:
     return Path(__file__).with_name("__pycache__")
 
 
-def _so_name() -> str:
-    return NAME + importlib.machinery.EXTENSION_SUFFIXES[0]
+def _so_name(unit: Unit) -> str:
+    return unit.name + importlib.machinery.EXTENSION_SUFFIXES[0]
 
 
-def _files(where: Path | None) -> tuple[Path, Path, Path]:
+def _files(where: Path | None, unit: Unit) -> tuple[Path, Path, Path]:
     """The folder (``where``, default :func:`directory`), the module and the manifest in it."""
     dest = Path(where) if where is not None else directory()
-    return dest, dest / _so_name(), dest / (NAME + ".json")
+    return dest, dest / _so_name(unit), dest / (unit.name + ".json")
 
 
 def _package_root() -> Path:
@@ -83,21 +111,23 @@ def _platform() -> dict[str, str]:
     return {"numpy": np.__version__, "python": sys.implementation.cache_tag or "", "machine": platform.machine()}
 
 
-def build(where: Path | None = None) -> Path:
-    """Compile the single-run kernels into ``where`` (default :func:`directory`); returns the module's path.
+def build(where: Path | None = None, unit: Unit = ENGINE) -> Path:
+    """Compile ``unit``'s kernels into ``where`` (default :func:`directory`); returns the module's path.
 
     Needs numba and a C compiler. The module is compiled in a temporary folder, then the old manifest is
     removed and the module and its new manifest are written whole (``evenergy._util.io``), in that order,
     so that a reader never finds a partial module listed.
     Raises OSError or the compiler's error when the build cannot be made.
     """
+    import importlib
+
     from numba.pycc import CC
 
     from evenergy._util.io import atomic_write_bytes, atomic_write_text
     from evenergy._util.numba_cache import inlined_sources
-    from evenergy.engine import kernels as K
 
-    dest, so, manifest = _files(where)
+    K = importlib.import_module(unit.kernels)
+    dest, so, manifest = _files(where, unit)
     dest.mkdir(parents=True, exist_ok=True)
     root = _package_root()
     sources = {}
@@ -105,13 +135,14 @@ def build(where: Path | None = None) -> Path:
         p = Path(f).resolve()
         sources[p.relative_to(root).as_posix()] = _digest(p)
     with tempfile.TemporaryDirectory(prefix=".aot-", dir=dest) as tmp:
-        cc = CC(NAME)  # type: ignore[no-untyped-call]
+        cc = CC(unit.name)  # type: ignore[no-untyped-call]
         cc.output_dir = tmp
         cc.verbose = False
-        for name, sig in EXPORTS.items():
-            cc.export(name, sig)(getattr(K, name).py_func)  # type: ignore[no-untyped-call]
+        cc.use_nrt = unit.use_nrt
+        for name, (attr, sig) in unit.exports.items():
+            cc.export(name, sig)(getattr(K, attr).py_func)  # type: ignore[no-untyped-call]
         cc.compile()
-        built = Path(tmp) / _so_name()
+        built = Path(tmp) / _so_name(unit)
         if not built.is_file():
             raise OSError(f"the ahead-of-time build wrote no {built.name} in {tmp}")
         manifest.unlink(missing_ok=True)  # unlisted while the module changes
@@ -121,10 +152,10 @@ def build(where: Path | None = None) -> Path:
     return so
 
 
-def status(where: Path | None = None) -> str:
-    """``"current"`` when the module in ``where`` (default :func:`directory`) matches this installation,
-    else why it does not (``"missing"``, ``"stale: <file>"``, ...)."""
-    _, so, manifest = _files(where)
+def status(where: Path | None = None, unit: Unit = ENGINE) -> str:
+    """``"current"`` when ``unit``'s module in ``where`` (default :func:`directory`) matches this
+    installation, else why it does not (``"missing"``, ``"stale: <file>"``, ...)."""
+    _, so, manifest = _files(where, unit)
     if not (so.is_file() and manifest.is_file()):
         return "missing"
     try:
@@ -146,19 +177,19 @@ def status(where: Path | None = None) -> str:
     return "current"
 
 
-def load(where: Path | None = None) -> ModuleType | None:
-    """The compiled module, or None (missing, stale, turned off by ``EVENERGY_AOT=0``, or not loadable):
-    the caller then uses the numba kernels. Checked once per process and directory."""
+def load(where: Path | None = None, unit: Unit = ENGINE) -> ModuleType | None:
+    """``unit``'s compiled module, or None (missing, stale, turned off by ``EVENERGY_AOT=0``, or not
+    loadable): the caller then uses the numba kernels. Checked once per process, unit and directory."""
     if os.environ.get("EVENERGY_AOT", "1") == "0":
         return None
-    dest, so, _ = _files(where)
-    key = str(dest)
+    dest, so, _ = _files(where, unit)
+    key = (unit.name, str(dest))
     if key not in _loaded:
         module: ModuleType | None = None
-        if status(dest) == "current":
+        if status(dest, unit) == "current":
             try:
-                loader = importlib.machinery.ExtensionFileLoader(NAME, str(so))
-                spec = importlib.util.spec_from_file_location(NAME, so, loader=loader)
+                loader = importlib.machinery.ExtensionFileLoader(unit.name, str(so))
+                spec = importlib.util.spec_from_file_location(unit.name, so, loader=loader)
                 if spec is not None:
                     module = importlib.util.module_from_spec(spec)
                     loader.exec_module(module)
@@ -168,12 +199,12 @@ def load(where: Path | None = None) -> ModuleType | None:
     return _loaded[key]
 
 
-def remove(where: Path | None = None) -> None:
-    """Delete the built module and its manifest (the numba kernels are then used)."""
-    dest, so, manifest = _files(where)
+def remove(where: Path | None = None, unit: Unit = ENGINE) -> None:
+    """Delete ``unit``'s built module and its manifest (the numba kernels are then used)."""
+    dest, so, manifest = _files(where, unit)
     for f in (manifest, so):
         f.unlink(missing_ok=True)
-    _loaded.pop(str(dest), None)
+    _loaded.pop((unit.name, str(dest)), None)
 
 
 def have_compiler() -> bool:
@@ -181,4 +212,4 @@ def have_compiler() -> bool:
     return any(shutil.which(c) for c in (os.environ.get("CC", ""), "cc", "gcc", "clang") if c)
 
 
-__all__ = ["NAME", "EXPORTS", "directory", "build", "status", "load", "remove", "have_compiler"]
+__all__ = ["Unit", "ENGINE", "NAME", "EXPORTS", "directory", "build", "status", "load", "remove", "have_compiler"]

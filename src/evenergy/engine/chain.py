@@ -180,15 +180,20 @@ lookup2r = tables.uniform_lookup2r
 def battery_rows(vp: FloatArray, t_batt: float, ocv_tbl: FloatArray, r_tbl: FloatArray) -> FloatArray:
     """Pack OCV (row 0, V) and resistance (row 1, ohm) over the SOC grid at one battery temperature,
     from the cell tables of :func:`evenergy.engine.simulation.compile_vehicle` (eq. 4 and the Ns x Np pack)."""
-    n = ocv_tbl.shape[1]
-    bat = np.empty((2, n))
-    for j in range(n):
+    bat = np.empty((2, ocv_tbl.shape[1]))
+    battery_rows_into(bat, vp, t_batt, ocv_tbl, r_tbl)
+    return bat
+
+
+@_jit
+def battery_rows_into(bat: FloatArray, vp: FloatArray, t_batt: float, ocv_tbl: FloatArray, r_tbl: FloatArray) -> None:
+    """:func:`battery_rows` into ``bat`` (2 x the SOC grid), for code that allocates nothing."""
+    for j in range(ocv_tbl.shape[1]):
         soc = vp[VP_SOC0G] + j * vp[VP_DSOC]
         bat[0, j] = vp[VP_NS] * lookup2(vp[VP_TB0], vp[VP_DTB], vp[VP_SOC0G], vp[VP_DSOC], ocv_tbl, t_batt, soc)
         bat[1, j] = (
             vp[VP_NS] / vp[VP_NP] * lookup2(vp[VP_TB0], vp[VP_DTB], vp[VP_SOC0G], vp[VP_DSOC], r_tbl, t_batt, soc)
         )
-    return bat
 
 
 @_jit
@@ -734,6 +739,7 @@ __all__ = [
     "S_OUT",
     "S_DUR",
     "battery_rows",
+    "battery_rows_into",
     "battery_state",
     "grade_loads",
     "slope_loads",

@@ -12,6 +12,11 @@ vector ``bat`` = (cell SOC, pack OCV in V, pack resistance in ohm) of a call: :f
 it at the middle of the vehicle's usable SOC window and a battery at 25 C unless told otherwise (there
 the SOC taper near a full battery does not act). Without ``bat``, :data:`NO_BATTERY_STATE` leaves the
 charge current limit out (the charge power limit and the auxiliaries' offset still apply).
+
+The kernels a call runs write into arrays the caller allocates and allocate nothing themselves, so that
+the same functions also compile ahead of time without numba's runtime
+(:data:`evenergy.predict.segment_layout.SEGMENTS`); the calls, and the vectors' layout, are
+:mod:`evenergy.predict.segment_layout`'s.
 """
 
 from __future__ import annotations
@@ -21,39 +26,42 @@ import sys
 import numpy as np
 from numba import prange
 
-from evenergy import bounds as B
 from evenergy._util.jitable import njit
 from evenergy._util.numba_cache import drop_stale_cache, inlined_sources
 from evenergy.engine import chain as C
+from evenergy.predict import segment_layout as SL
+from evenergy.predict.segment_layout import (
+    B_N,
+    B_OCV,
+    B_RES,
+    B_SOC,
+    CC_ACCEPT,
+    CC_LOSS_FLOOR,
+    CC_N,
+    ERRORS,
+    FLAG_ADHESION,
+    FLAG_BATTERY,
+    FLAG_MOTOR,
+    NO_BATTERY_STATE,
+    SG_ACC,
+    SG_AUX,
+    SG_CRR,
+    SG_DEC,
+    SG_HVAC,
+    SG_IDLE,
+    SG_KC,
+    SG_KH,
+    SG_MASS,
+    SG_N,
+    SG_PC,
+    SG_PH,
+    SG_TEMP,
+    SG_THI,
+    SG_TLO,
+    SG_WIND,
+)
 
 _jit = njit(cache=True, nogil=True, inline="always")
-
-# scenario vector of a call
-(
-    SG_MASS,
-    SG_WIND,
-    SG_CRR,
-    SG_ACC,
-    SG_DEC,
-    SG_AUX,
-    SG_IDLE,
-    SG_TLO,
-    SG_THI,
-    SG_KH,
-    SG_KC,
-    SG_PH,
-    SG_PC,
-    SG_HVAC,
-    SG_TEMP,
-    SG_N,
-) = range(16)
-
-#: code -> (column, what it expects); the limits are evenergy.bounds.BOUNDS', passed to validate() as
-#: evenergy.bounds.limits(names in code order)
-ERRORS = {
-    k + 1: (name, B.BOUNDS[name].expected)
-    for k, name in enumerate(("length_m", "speed_kmh", "grade_pct", "temp_c", "stops", "idle_s"))
-}
 
 _GL8 = np.array(
     [
@@ -115,49 +123,30 @@ def _validate_range(L, V, Gp, T, S, I, lim, lo, hi, res):
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def validate(L, V, Gp, T, S, I, lim):
-    """First bad row: (code, row, grade_min, grade_max, speed_max_kmh); code 0 when all rows are valid.
-    Codes are the keys of ERRORS, ``lim`` their limits (``evenergy.bounds.limits``); the rows are
-    checked in parallel chunks."""
+def validate_chunks(L, V, Gp, T, S, I, lim, res):
+    """:func:`_validate_range` over the rows in ``res.shape[0]`` chunks (in parallel), chunk c into res[c]."""
     n = L.shape[0]
-    nc = 64
-    res = np.zeros((nc, 5))
+    nc = res.shape[0]
     for c in prange(nc):
         _validate_range(L, V, Gp, T, S, I, lim, c * n // nc, (c + 1) * n // nc, res[c])
-    gmin = np.inf
-    gmax = -np.inf
-    vmax = 0.0
-    for c in range(nc):
-        if res[c, 0] != 0:
-            return int(res[c, 0]), int(res[c, 1]), 0.0, 0.0, 0.0
-        gmin = min(gmin, res[c, 2])
-        gmax = max(gmax, res[c, 3])
-        vmax = max(vmax, res[c, 4])
-    return 0, -1, gmin, gmax, vmax
 
 
-# battery state of a call (``bat``)
-(B_SOC, B_OCV, B_RES, B_N) = range(4)
-
-NO_BATTERY_STATE = np.array([0.0, 1e30, 0.0])
-"""``bat`` that leaves the charge current limit out: an OCV so high that the current limit's power,
-(OCV + I R) I, never binds (finite: the segment kernel is compiled with fast math, which excludes infinities)."""
+def validate(L, V, Gp, T, S, I, lim):
+    """:func:`evenergy.predict.segment_layout.validate` on these kernels."""
+    return SL.validate(sys.modules[__name__], L, V, Gp, T, S, I, lim)
 
 
 def battery_state(cv, soc_cell: float | None = None, t_batt_c: float = 25.0) -> np.ndarray:
-    """``bat`` of a compiled vehicle (:func:`evenergy.engine.simulation.compile_vehicle`): cell SOC, pack OCV
-    (V) and resistance (ohm) from the engine's battery tables, at ``soc_cell`` (default the middle of the
-    usable window) and the battery temperature ``t_batt_c``."""
-    s = cv.spec
-    soc = 0.5 * (s.battery_soc_min + s.battery_soc_max) if soc_cell is None else float(soc_cell)
-    ocv, res = _battery_at(cv.vp, float(t_batt_c), cv.ocv_tbl, cv.r_tbl, soc)
-    return np.array([soc, ocv, res])
+    """:func:`evenergy.predict.segment_layout.battery_state` on these kernels."""
+    return SL.battery_state(sys.modules[__name__], cv, soc_cell, t_batt_c)
 
 
 @njit(cache=True, nogil=True)
-def _battery_at(vp, t_batt, ocv_tbl, r_tbl, soc):
-    bat = C.battery_rows(vp, t_batt, ocv_tbl, r_tbl)
-    return C.battery_state(soc, vp, bat.reshape((1, bat.shape[0], bat.shape[1])), 0)
+def battery_at(rows, vp, t_batt, ocv_tbl, r_tbl, soc):
+    """Pack OCV (V) and resistance (ohm) at a cell SOC and battery temperature: the engine's battery rows
+    (into ``rows``, shaped 1 x 2 x the SOC grid) and its state on them."""
+    C.battery_rows_into(rows[0], vp, t_batt, ocv_tbl, r_tbl)
+    return C.battery_state(soc, vp, rows, 0)
 
 
 @_jit
@@ -182,15 +171,21 @@ def road_force(v, a, f_r0, f_g, vp, sc):
     return f
 
 
-# per-call constants of the powertrain (``cc``), evaluated once per call by :func:`call_constants`
-(CC_ACCEPT, CC_LOSS_FLOOR, CC_N) = range(3)
-
-
 def call_constants(vp, loss, bat) -> np.ndarray:
-    """``cc`` of a call: the battery's charge acceptance (W) at the call's battery state ``bat`` and the
-    smallest motor loss of the map (W; the map's bilinear interpolation is clamped, so no loss the chain
-    looks up is below it)."""
-    return np.array([C.charge_acceptance(bat[B_SOC], bat[B_OCV], bat[B_RES], vp), min(float(np.min(loss)), 0.0)])
+    """:func:`evenergy.predict.segment_layout.call_constants` on these kernels."""
+    return SL.call_constants(sys.modules[__name__], vp, loss, bat)
+
+
+@njit(cache=True, nogil=True)
+def call_constants_into(cc, vp, loss, bat):
+    """``cc`` of a call into ``cc``: the charge acceptance (W) at the battery state ``bat`` and the
+    smallest motor loss of the map (W, at most 0)."""
+    cc[CC_ACCEPT] = C.charge_acceptance(bat[B_SOC], bat[B_OCV], bat[B_RES], vp)
+    floor = 0.0
+    for i in range(loss.shape[0]):
+        for j in range(loss.shape[1]):
+            floor = min(floor, loss[i, j])
+    cc[CC_LOSS_FLOOR] = floor
 
 
 @_jit
@@ -277,59 +272,47 @@ def stop_energy(V, f_r0, f_g, vp, sc, loss, bat, p_aux_const, cc):
         return 0.0
     r_g = vp[C.VP_R] / vp[C.VP_G]  # m/s per rad/s of motor
     lim_e = cc[CC_ACCEPT] + p_aux_const
-    bp = np.array(
-        [
-            0.0,
-            vp[C.VP_FADE0],
-            vp[C.VP_FADE1],
-            vp[C.VP_PREGEN] / vp[C.VP_TREGEN] * r_g,
-            lim_e / vp[C.VP_TREGEN] * r_g,
-            vp[C.VP_PMAX] / vp[C.VP_TMAX] * r_g,
-            V,
-        ]
+    bp = (
+        vp[C.VP_FADE0],
+        vp[C.VP_FADE1],
+        vp[C.VP_PREGEN] / vp[C.VP_TREGEN] * r_g,
+        lim_e / vp[C.VP_TREGEN] * r_g,
+        vp[C.VP_PMAX] / vp[C.VP_TMAX] * r_g,
     )
-    bp = np.sort(np.minimum(bp, V))
     e = 0.0
     for ph in range(2):
         acc = sc[SG_ACC] if ph == 0 else -sc[SG_DEC]
-        for k in range(bp.shape[0] - 1):
-            lo = bp[k]
-            hi = bp[k + 1]
-            if hi <= lo:
-                continue
+        # the intervals between consecutive distinct break points in (0, V), in increasing order (each
+        # next one the smallest above the last: no array to sort, so nothing is allocated)
+        lo = 0.0
+        while lo < V:
+            hi = V
+            for b in bp:
+                if b > lo and b < hi:
+                    hi = b
             mid = 0.5 * (lo + hi)
             half = 0.5 * (hi - lo)
             for q in range(_GL8.shape[0]):
                 v = mid + half * _GL8[q, 0]
                 f = road_force(v, acc, f_r0, f_g, vp, sc)
                 e += half * _GL8[q, 1] * p_elec_cc(v, f, vp, loss, bat, p_aux_const, cc) / abs(acc)
+            lo = hi
     return e
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _stop_table(vp, sc, loss, vmax_mps, gmin, gmax, bat, cc):
-    nv = 161
-    ng = max(2, int(np.ceil((gmax - gmin) / 0.004)) + 1)
-    if gmax - gmin < 1e-9:
-        gmax = gmin + 1e-3
-    vmax = max(vmax_mps, 1.0)
-    dv = vmax / (nv - 1)
-    dg = (gmax - gmin) / (ng - 1)
+def stop_table_into(tbl, vp, sc, loss, gmin, dg, dv, bat, cc):
+    """Stop energies into ``tbl`` (rows grade gmin + k dg, columns peak speed j dv; in parallel over grades)."""
     p_aux = aux_power(sc[SG_TEMP], sc)
-    tbl = np.empty((ng, nv))
-    for k in prange(ng):
+    for k in prange(tbl.shape[0]):
         f_r0, f_g = grade_loads(gmin + k * dg, sc)
-        for j in range(nv):
+        for j in range(tbl.shape[1]):
             tbl[k, j] = stop_energy(j * dv, f_r0, f_g, vp, sc, loss, bat, p_aux, cc)
-    tg = np.array([gmin, dg, 0.0, dv])
-    return tbl, tg
 
 
 def stop_table(vp, sc, loss, vmax_mps, gmin, gmax, bat=None):
-    """Stop energy (J) on a uniform grid: rows grade (fraction), columns peak speed (m/s). The
-    regeneration limit is offset by the auxiliaries at the call's temperature ``sc[SG_TEMP]``."""
-    bat = NO_BATTERY_STATE if bat is None else bat
-    return _stop_table(vp, sc, loss, vmax_mps, gmin, gmax, bat, call_constants(vp, loss, bat))
+    """:func:`evenergy.predict.segment_layout.stop_table` on these kernels."""
+    return SL.stop_table(sys.modules[__name__], vp, sc, loss, vmax_mps, gmin, gmax, bat)
 
 
 @_jit
@@ -359,9 +342,6 @@ def _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg):
 
 
 # --- segments, with their feasibility flags --------------------------------------------------------------
-
-#: bits of the feasibility flags of a segment
-FLAG_MOTOR, FLAG_BATTERY, FLAG_ADHESION = 1, 2, 4
 
 
 @_jit
@@ -437,11 +417,10 @@ def _cruise_energy(p_me, tc, e_st, paux, t):
 
 
 @njit(cache=True, nogil=True, parallel=True, fastmath=True)
-def _segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
-    """Energies: rows energy (Wh), consumption (Wh/km), duration (s), exact where the second value (a
-    count) is zero, else after :func:`_segments_redo`."""
+def segments_into(out, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
+    """Energies into ``out`` (3 x n): rows energy (Wh), consumption (Wh/km), duration (s), exact where the
+    count returned is zero, else after :func:`segments_redo_into`."""
     n = L.shape[0]
-    out = np.empty((3, n))
     hasT, hasS, hasI, kd, kt = _call_setup(L, T, S, I, sc)
     # 1: every segment, the fixed point of the regeneration capacity left out, and a count of the cruises
     # whose regeneration the battery's charge limit may lower. The body holds no inner loop and stores no
@@ -455,12 +434,12 @@ def _segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
         ei = _cruise_energy(p_me, tc, e_st, paux, t)
         _put_energy(out, i, ei, L)
         out[2, i] = t
-    return out, n_redo
+    return n_redo
 
 
 @njit(cache=True, nogil=True, parallel=True, fastmath=True)
-def _segments_redo(out, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
-    """The second pass of :func:`_segments`, where its count is not zero (e.g. near a full battery): the
+def segments_redo_into(out, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
+    """The second pass of :func:`segments_into`, where its count is not zero (e.g. near a full battery): the
     cruises whose regeneration the battery's charge limit may lower, again, with the chain's fixed point.
     A kernel of its own, so that the compiler cannot fuse it into the first pass's loop."""
     n = L.shape[0]
@@ -472,16 +451,13 @@ def _segments_redo(out, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
         if full > 0.0:
             ei = _cruise_energy(p_elec_cc(v, f, vp, loss, bat, paux, cc), tc, e_st, paux, t)
             _put_energy(out, i, ei, L)
-    return out
 
 
 @njit(cache=True, nogil=True, parallel=True, fastmath=True)
-def _segments_flagged(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
-    """:func:`_segments` with the limited energy (Wh) as a fourth row, and the flags. One loop: the flags'
-    points cost more than the fixed point's branch does."""
+def segments_flagged_into(out, flags, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
+    """:func:`segments_into` with the limited energy (Wh) as a fourth row of ``out`` (4 x n), and the flags
+    into ``flags``. One loop: the flags' points cost more than the fixed point's branch does."""
     n = L.shape[0]
-    out = np.empty((4, n))
-    flags = np.zeros(n, dtype=np.uint8)
     hasT, hasS, hasI, kd, kt = _call_setup(L, T, S, I, sc)
     for i in prange(n):
         v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
@@ -495,24 +471,11 @@ def _segments_flagged(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
         fl, p_lim = _segment_flags(v, f, f_r0, f_g, p_me, paux, hasS and S[i] > 0.0, vp, sc, loss, bat, cc)
         flags[i] = fl
         out[3, i] = ei - (p_me - p_lim) * tc * (1.0 / 3600.0)
-    return out, flags
 
 
 def segments(L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat=None, flags=False):
-    """Rows of the result: energy (Wh), consumption (Wh/km, NaN for a zero length), duration (s) and, with
-    ``flags``, the limited energy (Wh): the cruise's motor power capped at the motor envelope and the
-    battery's discharge limits over the same cruise time (the stops as asked). The cruise's regeneration
-    limit is offset by the auxiliaries at the segment's temperature. Second value: with ``flags``, the
-    FLAG_* bits of each segment (motor envelope or speed, battery discharge power or current, adhesion; at
-    the cruise, at the peak of a start and, for adhesion, at the end of a stop), else an empty array."""
-    bat = NO_BATTERY_STATE if bat is None else bat
-    args = (L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, call_constants(vp, loss, bat))
-    if flags:
-        return _segments_flagged(*args)
-    out, n_redo = _segments(*args)
-    if n_redo > 0.0:
-        out = _segments_redo(out, *args)
-    return out, np.zeros(0, dtype=np.uint8)
+    """:func:`evenergy.predict.segment_layout.segments` on these kernels."""
+    return SL.segments(sys.modules[__name__], L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, flags)
 
 
 # --- SOC along a route ----------------------------------------------------------------------------------
@@ -583,12 +546,14 @@ __all__ = [
     "SG_N",
     "ERRORS",
     "validate",
+    "validate_chunks",
     "B_SOC",
     "B_OCV",
     "B_RES",
     "B_N",
     "NO_BATTERY_STATE",
     "battery_state",
+    "battery_at",
     "aux_power",
     "grade_loads",
     "road_force",
@@ -596,6 +561,7 @@ __all__ = [
     "CC_LOSS_FLOOR",
     "CC_N",
     "call_constants",
+    "call_constants_into",
     "regen_bound",
     "motor_drive",
     "p_elec_cc",
@@ -603,7 +569,11 @@ __all__ = [
     "p_elec_loss",
     "stop_energy",
     "stop_table",
+    "stop_table_into",
     "segments",
+    "segments_into",
+    "segments_redo_into",
+    "segments_flagged_into",
     "FLAG_MOTOR",
     "FLAG_BATTERY",
     "FLAG_ADHESION",

@@ -307,9 +307,8 @@ def _predict_one(
     battery_temp_c,
     table_range,
 ) -> pd.DataFrame:
-    from evenergy.engine import chain as C
     from evenergy.engine.simulation import compile_vehicle
-    from evenergy.predict import segment_kernels as SK
+    from evenergy.predict import segment_layout as SL
     from evenergy.vehicle.spec import load_vehicle
 
     missing = [c for c in SEGMENT_COLUMNS if c not in segments.columns]
@@ -352,17 +351,20 @@ def _predict_one(
     if n == 0:
         return pd.DataFrame({"energy_wh": [], "consumption_wh_per_km": [], "duration_s": []}, index=segments.index)
     empty = np.zeros(0)
-    code, row, gmin, gmax, vmax = SK.validate(
+    routes = "route_id" in segments.columns
+    K = SL.kernels(n, routes=routes)  # the precompiled kernels or numba's
+    code, row, gmin, gmax, vmax = SL.validate(
+        K,
         L,
         V,
         Gp,
         T if T is not None else empty,
         S if S is not None else empty,
         I if I is not None else empty,
-        B.limits([name for name, _ in SK.ERRORS.values()]),
+        B.limits([name for name, _ in SL.ERRORS.values()]),
     )
     if code:
-        cname = SK.ERRORS[code][0]
+        cname = SL.ERRORS[code][0]
         arr = {"length_m": L, "speed_kmh": V, "grade_pct": Gp, "temp_c": T, "stops": S, "idle_s": I}[cname]
         raise SimulationError(
             f"segments, row {row + 1}, column '{cname}': expected {B.BOUNDS[cname].expected}, "
@@ -393,9 +395,9 @@ def _predict_one(
         vmax = max(vmax, float(table_range[0]))
         gmin = min(gmin, float(table_range[1]) * 0.01)
         gmax = max(gmax, float(table_range[2]) * 0.01)
-    tbl, tg = _stop_table(cv, sc, vmax, gmin, gmax)
+    tbl, tg = _stop_table(K, cv, sc, vmax, gmin, gmax)
     t_batt = 25.0 if battery_temp_c is None else float(battery_temp_c)
-    bat = SK.battery_state(cv, t_batt_c=t_batt)
+    bat = SL.battery_state(K, cv, t_batt_c=t_batt)
     args = (
         L,
         V,
@@ -409,15 +411,17 @@ def _predict_one(
         tbl,
         tg,
     )
-    res, fl = SK.segments(*args, bat, flags=flags)
+    res, fl = SL.segments(K, *args, bat, flags=flags)
     out = {"energy_wh": res[0], "consumption_wh_per_km": res[1], "duration_s": res[2]}
-    if "route_id" in segments.columns:
+    if routes:
+        from evenergy.engine import chain as C
+
         B.check("soc0", soc0, where="segments")
         order, starts = _route_order(segments)
         t_r = float(temp_c) if battery_temp_c is None else t_batt
         bats = C.battery_rows(cv.vp, t_r, cv.ocv_tbl, cv.r_tbl).reshape((1, 2, -1))
         soc_c = np.full(len(starts) - 1, float(cv.cell_soc(soc0)))
-        rr = SK.routes(order, starts, *args, bats, soc_c)
+        rr = K.routes(order, starts, *args, bats, soc_c)
         with np.errstate(invalid="ignore", divide="ignore"):
             out = {
                 "energy_wh": rr[0],
@@ -430,9 +434,9 @@ def _predict_one(
     if flags:
         e_lim = res[3]
         out["feasible"] = fl == 0
-        out["flag_motor"] = (fl & SK.FLAG_MOTOR) != 0
-        out["flag_battery"] = (fl & SK.FLAG_BATTERY) != 0
-        out["flag_adhesion"] = (fl & SK.FLAG_ADHESION) != 0
+        out["flag_motor"] = (fl & SL.FLAG_MOTOR) != 0
+        out["flag_battery"] = (fl & SL.FLAG_BATTERY) != 0
+        out["flag_adhesion"] = (fl & SL.FLAG_ADHESION) != 0
         out["energy_limited_wh"] = e_lim if "route_id" not in segments.columns else e_lim - res[0] + out["energy_wh"]
     if interval:
         iv = energy_interval(spec, confidence, calibration)
@@ -482,10 +486,11 @@ def segments_summary(segments: pd.DataFrame, result: pd.DataFrame) -> dict:
 _TABLES: dict = {}
 
 
-def _stop_table(cv, sc, vmax_kmh, gmin, gmax):
-    """The stop-energy table of a call, kept for calls with the same vehicle, conditions and ranges
-    (ranges widened to whole 10 km/h and 1 % steps so that calls on similar data share it)."""
-    from evenergy.predict import segment_kernels as SK
+def _stop_table(K, cv, sc, vmax_kmh, gmin, gmax):
+    """The stop-energy table of a call (on the kernel set ``K``), kept for calls with the same vehicle,
+    conditions and ranges (ranges widened to whole 10 km/h and 1 % steps so that calls on similar data
+    share it)."""
+    from evenergy.predict import segment_layout as SL
 
     vmax = math.ceil(vmax_kmh / 10.0 + 1e-9) * 10.0
     g0 = math.floor(gmin * 100.0 - 1e-9) / 100.0
@@ -495,7 +500,8 @@ def _stop_table(cv, sc, vmax_kmh, gmin, gmax):
     if hit is None:
         if len(_TABLES) > 16:
             _TABLES.clear()
-        hit = _TABLES[key] = SK.stop_table(cv.vp, sc, cv.loss_map.loss_w, vmax / 3.6, g0, g1, SK.battery_state(cv))
+        bat = SL.battery_state(K, cv)
+        hit = _TABLES[key] = SL.stop_table(K, cv.vp, sc, cv.loss_map.loss_w, vmax / 3.6, g0, g1, bat)
     return hit
 
 
