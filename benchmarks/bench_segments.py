@@ -3,9 +3,11 @@
 Plain Python; prints one JSON line per size with the median of the repeats. The segments are random
 but reproducible (seed 0): lengths 50 m - 5 km, speeds 20-130 km/h, grades -8..8 %, a per-segment
 ambient temperature, and 0-3 stops on a third of them. The first call (numba compilation, or loading
-the on-disk cache) is not timed.
+the on-disk cache) is not timed. ``--kernels numba`` (the default) times numba's parallel kernels,
+``--kernels precompiled`` the one-thread precompiled ones (``evenergy warmup`` builds them) for the sizes
+they serve (:data:`evenergy.predict.segment_layout.AOT_MAX_ROWS`); each line says which ran.
 
-    .venv/bin/python benchmarks/bench_segments.py [--sizes 1000000,10000000] [--repeats 5]
+    .venv/bin/python benchmarks/bench_segments.py [--sizes 1000000,10000000] [--repeats 5] [--kernels numba]
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import argparse
 import json
 import os
 import statistics
+import sys
 import time
 
 import numpy as np
@@ -45,8 +48,16 @@ def main() -> None:
     ap.add_argument(
         "--no-flags", action="store_true", help="leave the feasibility flags out (the energies alone, as before them)"
     )
+    ap.add_argument("--kernels", choices=("numba", "precompiled"), default="numba")
     args = ap.parse_args()
     kw = {"flags": False} if args.no_flags else {}
+    from evenergy.engine import aot
+    from evenergy.predict import segment_layout as SL
+
+    if args.kernels == "numba":
+        import evenergy.predict.segment_kernels  # noqa: F401  # loaded: every call takes numba's kernels
+    elif aot.load(unit=SL.SEGMENTS) is None:
+        sys.exit(f"error: no current precompiled segment kernels ({aot.status(unit=SL.SEGMENTS)}); run evenergy warmup")
     predict_segments(make_segments(1000), args.vehicle)  # compile / load cache
     for n in (int(x) for x in args.sizes.split(",")):
         df = make_segments(n)
@@ -63,6 +74,7 @@ def main() -> None:
                     "vehicle": args.vehicle,
                     "segments": n,
                     "flags": not args.no_flags,
+                    "kernels": "precompiled" if SL.kernels(n).__name__ == SL.SEGMENTS.name else "numba",
                     "repeats": args.repeats,
                     "median_s": round(med, 4),
                     "min_s": round(min(times), 4),

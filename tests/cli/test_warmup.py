@@ -41,7 +41,16 @@ def test_warmup_reaches_every_kernel():
     from evenergy.cli.warmup import warmup
 
     times = warmup(processes=1)
-    assert set(times) == {"single-run", "backward", "forward", "segments", "dataset", "calibration"}
+    assert set(times) == {
+        "bytecode",
+        "single-run",
+        "segments-aot",
+        "backward",
+        "forward",
+        "segments",
+        "dataset",
+        "calibration",
+    }
     missing = [k for k, d in _entry_kernels().items() if not d.signatures]
     assert not missing, f"kernels that evenergy warmup does not compile: {missing}"
 

@@ -3,7 +3,8 @@
 The kernels are compiled on first use and cached (``__pycache__`` next to their modules, or
 ``NUMBA_CACHE_DIR``); compiling them all takes from half a minute to a few minutes, which a user would
 otherwise meet on the first ``simulate``, ``predict --segments`` or ``dataset``. The group ``single-run``
-builds the precompiled kernels of a single run (:mod:`evenergy.engine.aot`), which load without numba. The installation
+builds the precompiled kernels of a single run (:mod:`evenergy.engine.aot`) and ``segments-aot`` those of
+segment calls (:data:`evenergy.predict.segment_layout.SEGMENTS`), which load without numba. The installation
 (``make`` targets through their install stamp) runs this once, so that the first command loads machine code
 instead of compiling it. Each group of kernels is compiled by calling the public function that uses it on a
 tiny input, so that the cached specialisations are exactly those the commands ask for; the groups run in
@@ -19,10 +20,29 @@ import os
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from evenergy.engine.aot import Unit
 
 VEHICLE = "renault-zoe-q210"
+
+
+@contextmanager
+def _numba_kernels() -> Iterator[None]:
+    """The numba kernels, also where a precompiled module would serve the call (``EVENERGY_AOT=0``)."""
+    old = os.environ.get("EVENERGY_AOT")
+    os.environ["EVENERGY_AOT"] = "0"
+    try:
+        yield
+    finally:
+        if old is None:
+            del os.environ["EVENERGY_AOT"]
+        else:
+            os.environ["EVENERGY_AOT"] = old
 
 
 def _engine(engine: str) -> None:
@@ -31,11 +51,8 @@ def _engine(engine: str) -> None:
 
     from evenergy.engine.simulation import PARALLEL_MIN, simulate, simulate_batch
 
-    os.environ["EVENERGY_AOT"] = "0"  # the numba kernels of a recorded run (where the precompiled one is not)
-    try:
+    with _numba_kernels():  # the numba kernels of a recorded run (where the precompiled one is not)
         simulate(VEHICLE, "udds", engine=engine)
-    finally:
-        del os.environ["EVENERGY_AOT"]
     for n in (1, PARALLEL_MIN):  # the one-thread and the parallel batch kernels
         simulate_batch(VEHICLE, pd.DataFrame({"payload_kg": np.linspace(0.0, 100.0, n)}), engine=engine, cycle="udds")
 
@@ -60,12 +77,13 @@ def _segments() -> None:
     # regeneration fixed point), which runs only where the first finds such segments
     weak = load_vehicle(VEHICLE).model_copy(update={"battery_max_charge_power_kw": 10.0})
     down = segs.assign(grade_pct=[-8.0, -8.0])
-    for flags in (True, False):  # the energies with the feasibility flags (the default) and without
-        predict_segments(segs, VEHICLE, flags=flags)
-        predict_segments(segs.assign(**more), VEHICLE, flags=flags)
-    predict_segments(down, weak, flags=False)
-    predict_segments(down.assign(**more), weak, flags=False)
-    predict_segments(segs.assign(route_id=["a", "a"]), VEHICLE)  # the state-of-charge chain of a route
+    with _numba_kernels():  # (a small call would otherwise run on the precompiled ones where they are built)
+        for flags in (True, False):  # the energies with the feasibility flags (the default) and without
+            predict_segments(segs, VEHICLE, flags=flags)
+            predict_segments(segs.assign(**more), VEHICLE, flags=flags)
+        predict_segments(down, weak, flags=False)
+        predict_segments(down.assign(**more), weak, flags=False)
+        predict_segments(segs.assign(route_id=["a", "a"]), VEHICLE)  # the state-of-charge chain of a route
 
 
 def _dataset() -> None:
@@ -93,24 +111,48 @@ def _calibration() -> None:
     model_battery_power(load_vehicle(VEHICLE), np.linspace(1.0, 20.0, 4), z, z, 300.0)
 
 
-def _single_run() -> None:
+def _precompile(unit: Unit, what: str) -> None:
     from evenergy.engine import aot
 
-    if aot.status() == "current":
+    if aot.status(unit=unit) == "current":
         return
     try:
-        aot.build()
-    except Exception as e:  # no C compiler, or it failed: single runs keep the numba kernels
+        aot.build(unit=unit)
+    except Exception as e:  # no C compiler, or it failed: the calls keep the numba kernels
         print(
-            f"warning: the precompiled single-run engine was not built ({type(e).__name__}: {e}); "
-            "single runs use the numba kernels",
+            f"warning: the precompiled {what} kernels were not built ({type(e).__name__}: {e}); "
+            f"{what} calls use the numba kernels",
             file=sys.stderr,
             flush=True,
         )
 
 
+def _bytecode() -> None:
+    """The package's modules compiled to bytecode: an editable installation leaves that to the first import,
+    which writes nothing where ``PYTHONDONTWRITEBYTECODE`` is set, so every command would compile the ~40
+    modules it imports from source again (0.15 s of each). Python still reads the files that are there and
+    recompiles a module whose source changed since."""
+    import compileall
+
+    compileall.compile_dir(Path(__file__).resolve().parents[1], quiet=1)
+
+
+def _single_run() -> None:
+    from evenergy.engine.aot import ENGINE
+
+    _precompile(ENGINE, "single-run")
+
+
+def _segments_aot() -> None:
+    from evenergy.predict.segment_layout import SEGMENTS
+
+    _precompile(SEGMENTS, "segment")
+
+
 GROUPS: dict[str, Callable[[], None]] = {
+    "bytecode": _bytecode,
     "single-run": _single_run,
+    "segments-aot": _segments_aot,
     "backward": _backward,
     "forward": _forward,
     "segments": _segments,
