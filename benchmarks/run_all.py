@@ -30,7 +30,7 @@ SCRIPTS = [
     (
         "command",
         "bench_command.py",
-        [],
+        ["--cold"],  # the first calls after a warmup into an empty cache, in the same run
         ["--n", "20000", "--repeats", "2", "--fastsim-n", "100", "--startup-repeats", "3", "--segments", "1000000"],
     ),
     ("dataset", "bench_dataset.py", [], ["--repeats", "1", "--skip-x100", "--skip-cold"]),
