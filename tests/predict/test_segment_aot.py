@@ -39,7 +39,7 @@ def built(tmp_path_factory):
 
 def _segments(n: int, seed: int = 3, grade=(-9.0, 9.0)) -> pd.DataFrame:
     rng = np.random.default_rng(seed)
-    return pd.DataFrame(
+    segs = pd.DataFrame(
         {
             "length_m": rng.uniform(0.0, 3000.0, n),
             "speed_kmh": rng.uniform(5.0, 130.0, n),
@@ -49,6 +49,8 @@ def _segments(n: int, seed: int = 3, grade=(-9.0, 9.0)) -> pd.DataFrame:
             "idle_s": rng.uniform(0.0, 30.0, n),
         }
     )
+    segs.loc[: n // 50, "length_m"] = 0.0  # segments of no length, some with stops: nothing to divide by
+    return segs
 
 
 def _on(kernels, monkeypatch, *args, **kwargs) -> pd.DataFrame:
@@ -86,6 +88,23 @@ def test_precompiled_segments_equal_the_numba_ones(built, monkeypatch, flags):
         assert ref["energy_wh"].abs().sum() > 0.0
     if flags:
         assert not got["feasible"].all()  # grades to 9 % at 130 km/h: some segments exceed the car
+
+
+def test_a_stop_on_a_segment_of_no_length_costs_its_idle_time(built, monkeypatch):
+    """No length, one stop: no cruise and no start (the peak speed is 0); the stop's idle time with the
+    auxiliaries running, 30 s at 20 C (inside the comfort band: no HVAC). Both kernel sets."""
+    from evenergy.engine.simulation import compile_vehicle
+
+    aux_w = float(compile_vehicle(VEHICLE).aux_power_w(0.0, False, 0.0))
+    segs = pd.DataFrame(
+        {"length_m": [0.0, 0.0], "speed_kmh": [50.0, 90.0], "grade_pct": [0.0, 4.0], "stops": [1.0, 2.0]}
+    )
+    for kernels in (aot.load(built, unit=SL.SEGMENTS), _numba()):
+        for flags in (True, False):
+            got = _on(kernels, monkeypatch, segs, VEHICLE, flags=flags, temp_c=20.0, stop_idle_s=30.0)
+            np.testing.assert_allclose(got["duration_s"], [30.0, 60.0], rtol=1e-12)
+            np.testing.assert_allclose(got["energy_wh"], [aux_w * 30.0 / 3600.0, aux_w * 60.0 / 3600.0], rtol=1e-9)
+            assert got["consumption_wh_per_km"].isna().all()  # per km of no length: undefined
 
 
 def test_precompiled_second_pass_runs_where_the_charge_limit_binds(built, monkeypatch):

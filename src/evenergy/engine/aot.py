@@ -32,6 +32,8 @@ import platform
 import shutil
 import sys
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
@@ -52,6 +54,10 @@ class Unit:
     kernels: str
     exports: dict[str, tuple[str, str]] = field(hash=False)
     use_nrt: bool = True
+    error_model: str = "python"
+    """numba's error model for the exports: ``"numpy"`` (a division by zero gives inf or NaN) is the one
+    numba compiles the bodies of parallel loops with, so a unit whose kernels are parallel numba loops
+    needs it to give their results (``"python"`` raises ZeroDivisionError instead)."""
 
 
 _ARGS = "f8[::1], f8[::1], f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1]"
@@ -111,6 +117,27 @@ def _platform() -> dict[str, str]:
     return {"numpy": np.__version__, "python": sys.implementation.cache_tag or "", "machine": platform.machine()}
 
 
+@contextmanager
+def _export_flags(**options: object) -> Iterator[None]:
+    """While it lasts, the compiler flags ``numba.pycc`` gives every export carry ``options`` (numba's names
+    of its compiler flags): pycc creates them afresh per build and takes no options of its own."""
+    import numba.pycc.compiler as pycc_compiler
+
+    base = pycc_compiler.Flags
+
+    class _Flags(base):  # type: ignore[misc, valid-type]
+        def __init__(self, *args: object, **kwargs: object) -> None:
+            super().__init__(*args, **kwargs)
+            for name, value in options.items():
+                setattr(self, name, value)
+
+    pycc_compiler.Flags = _Flags  # type: ignore[misc]
+    try:
+        yield
+    finally:
+        pycc_compiler.Flags = base  # type: ignore[misc]
+
+
 def build(where: Path | None = None, unit: Unit = ENGINE) -> Path:
     """Compile ``unit``'s kernels into ``where`` (default :func:`directory`); returns the module's path.
 
@@ -141,7 +168,8 @@ def build(where: Path | None = None, unit: Unit = ENGINE) -> Path:
         cc.use_nrt = unit.use_nrt
         for name, (attr, sig) in unit.exports.items():
             cc.export(name, sig)(getattr(K, attr).py_func)  # type: ignore[no-untyped-call]
-        cc.compile()
+        with _export_flags(error_model=unit.error_model):
+            cc.compile()
         built = Path(tmp) / _so_name(unit)
         if not built.is_file():
             raise OSError(f"the ahead-of-time build wrote no {built.name} in {tmp}")

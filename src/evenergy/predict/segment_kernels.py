@@ -336,7 +336,7 @@ def _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg):
             lc = lc - need
         e_st = ns * C.lookup2(tg[0], tg[1], tg[2], tg[3], tbl, g, v)
         t_st = ns * v * kt
-    tc = lc / v
+    tc = lc / max(v, 1e-300)  # v is 0 only for stops on a segment of no length (lc 0): no cruise
     idle = I[i] if hasI else ns * sc[SG_IDLE]
     return v, f_r0, f_g, tc, e_st, paux, tc + t_st + idle
 

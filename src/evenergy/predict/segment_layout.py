@@ -91,6 +91,7 @@ SEGMENTS = Unit(
         "segments_flagged_into": ("segments_flagged_into", f"none(f8[:, ::1], u1[::1], {_CALL})"),
     },
     use_nrt=False,
+    error_model="numpy",
 )
 """The segment kernels compiled ahead of time: each function of :mod:`evenergy.predict.segment_kernels`
 that a call runs, with its one signature (C-contiguous float64 arrays; the optional columns empty where
