@@ -1,4 +1,4 @@
-"""The segment kernels' vectors and calls, without numba: what :mod:`evenergy.predict.segments` needs to lay
+"""The segment kernels' vectors and calls, without numba: what :func:`evenergy.predict_segments` needs to lay
 out a call and run it on either set of kernels.
 
 The kernels themselves are in :mod:`evenergy.predict.segment_kernels` (numba, parallel over segments). The
