@@ -53,6 +53,7 @@ def main() -> None:
     kw = {"flags": False} if args.no_flags else {}
     from evenergy.engine import aot
     from evenergy.predict import segment_layout as SL
+    from evenergy.predict import segments as PS
 
     if args.kernels == "numba":
         import evenergy.predict.segment_kernels  # noqa: F401  # loaded: every call takes numba's kernels
@@ -74,7 +75,7 @@ def main() -> None:
                     "vehicle": args.vehicle,
                     "segments": n,
                     "flags": not args.no_flags,
-                    "kernels": "precompiled" if SL.kernels(n).__name__ == SL.SEGMENTS.name else "numba",
+                    "kernels": "precompiled" if PS.kernels(n).__name__ == SL.SEGMENTS.name else "numba",
                     "repeats": args.repeats,
                     "median_s": round(med, 4),
                     "min_s": round(min(times), 4),

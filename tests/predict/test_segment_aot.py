@@ -56,7 +56,7 @@ def _segments(n: int, seed: int = 3, grade=(-9.0, 9.0)) -> pd.DataFrame:
 def _on(kernels, monkeypatch, *args, **kwargs) -> pd.DataFrame:
     """predict_segments with every kernel call on ``kernels`` (its stop table computed afresh)."""
     with monkeypatch.context() as m:
-        m.setattr(SL, "kernels", lambda rows, routes=False: kernels)
+        m.setattr(PS, "kernels", lambda rows, routes=False: kernels)
         m.setattr(PS, "_TABLES", {})
         return predict_segments(*args, **kwargs)
 
@@ -174,17 +174,17 @@ def test_a_segment_call_runs_them_without_numba(built):
 def test_large_calls_and_routes_take_numba(built, monkeypatch):
     """Above AOT_MAX_ROWS, with a route chain, or with numba's kernels loaded already, numba's kernels."""
     _numba()  # loaded in this process
-    assert SL.kernels(10).__name__ == "evenergy.predict.segment_kernels"
+    assert PS.kernels(10).__name__ == "evenergy.predict.segment_kernels"
     monkeypatch.delitem(sys.modules, "evenergy.predict.segment_kernels", raising=False)
     monkeypatch.setenv("EVENERGY_AOT_DIR", str(built))
     monkeypatch.delenv("EVENERGY_AOT", raising=False)
-    assert SL.kernels(10).__name__ == SL.SEGMENTS.name
-    assert SL.kernels(SL.AOT_MAX_ROWS + 1).__name__ == "evenergy.predict.segment_kernels"
+    assert PS.kernels(10).__name__ == SL.SEGMENTS.name
+    assert PS.kernels(SL.AOT_MAX_ROWS + 1).__name__ == "evenergy.predict.segment_kernels"
     monkeypatch.delitem(sys.modules, "evenergy.predict.segment_kernels", raising=False)
-    assert SL.kernels(10, routes=True).__name__ == "evenergy.predict.segment_kernels"
+    assert PS.kernels(10, routes=True).__name__ == "evenergy.predict.segment_kernels"
     monkeypatch.delitem(sys.modules, "evenergy.predict.segment_kernels", raising=False)
     monkeypatch.setenv("EVENERGY_AOT", "0")
-    assert SL.kernels(10).__name__ == "evenergy.predict.segment_kernels"
+    assert PS.kernels(10).__name__ == "evenergy.predict.segment_kernels"
 
 
 def test_the_manifest_lists_the_segment_sources(built):

@@ -6,7 +6,7 @@ same functions are also compiled ahead of time (:data:`SEGMENTS`, numba's ``pycc
 warmup``) into an extension module that imports with numpy alone. Its loops run on one thread, but a
 command that predicts up to a few million segments spends less time in them than numba takes to start (to
 import, set up its CPU target and load the cached parallel kernels: 0.7-1 s on this machine), so
-:func:`kernels` picks it for such calls when it is built and current, and numba's kernels otherwise (more
+:func:`evenergy.predict.segments.kernels` picks it for such calls when it is built and current, and numba's kernels otherwise (more
 rows, a route's state-of-charge chain, numba's kernels already loaded in the process, ``EVENERGY_AOT=0``).
 
 Both sets take the same arguments and write into arrays the caller allocates (the compiled module is built
@@ -15,9 +15,6 @@ one way a call reaches either set.
 """
 
 from __future__ import annotations
-
-import sys
-from types import ModuleType
 
 import numpy as np
 
@@ -103,25 +100,10 @@ gain more than numba's start-up costs (on 2 cores they save ~0.1 s per 10^6 segm
 ~0.06 s without, against ~0.7-1 s of start-up; ``benchmarks/bench_segments.py``)."""
 
 
-def kernels(rows: int, routes: bool = False) -> ModuleType:
-    """The kernel set for a call of ``rows`` segments: the precompiled module where it is built and current,
-    the call has at most :data:`AOT_MAX_ROWS` rows and no route chain, and numba's kernels are not loaded
-    in this process yet; else :mod:`evenergy.predict.segment_kernels`."""
-    if not routes and rows <= AOT_MAX_ROWS and "evenergy.predict.segment_kernels" not in sys.modules:
-        from evenergy.engine import aot
-
-        module = aot.load(unit=SEGMENTS)
-        if module is not None:
-            return module
-    from evenergy.predict import segment_kernels
-
-    return segment_kernels
-
-
 def validate(K, L, V, Gp, T, S, I, lim) -> tuple[int, int, float, float, float]:  # noqa: E741
     """First bad row: (code, row, grade_min, grade_max, speed_max_kmh); code 0 when all rows are valid.
     Codes are the keys of ERRORS, ``lim`` their limits (``evenergy.bounds.limits``); T, S, I may be empty
-    (column absent: not checked). ``K``: a kernel set (:func:`kernels`)."""
+    (column absent: not checked). ``K``: a kernel set (:func:`evenergy.predict.segments.kernels`)."""
     res = np.zeros((VALIDATE_CHUNKS, 5))
     K.validate_chunks(L, V, Gp, T, S, I, np.ascontiguousarray(lim, dtype=np.float64), res)
     bad = np.flatnonzero(res[:, 0])
@@ -220,7 +202,6 @@ __all__ = [
     "STOP_GRADE_STEP",
     "SEGMENTS",
     "AOT_MAX_ROWS",
-    "kernels",
     "validate",
     "battery_state",
     "call_constants",

@@ -5,6 +5,8 @@
 from __future__ import annotations
 
 import math
+import sys
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -352,7 +354,7 @@ def _predict_one(
         return pd.DataFrame({"energy_wh": [], "consumption_wh_per_km": [], "duration_s": []}, index=segments.index)
     empty = np.zeros(0)
     routes = "route_id" in segments.columns
-    K = SL.kernels(n, routes=routes)  # the precompiled kernels or numba's
+    K = kernels(n, routes=routes)  # the precompiled kernels or numba's
     code, row, gmin, gmax, vmax = SL.validate(
         K,
         L,
@@ -442,6 +444,23 @@ def _predict_one(
         iv = energy_interval(spec, confidence, calibration)
         out["energy_low_wh"], out["energy_high_wh"] = iv.apply(out["energy_wh"])
     return pd.DataFrame(out, index=segments.index, copy=False)
+
+
+def kernels(rows: int, routes: bool = False) -> ModuleType:
+    """The kernel set for a call of ``rows`` segments: the precompiled module where it is built and current,
+    the call has at most :data:`evenergy.predict.segment_layout.AOT_MAX_ROWS` rows and no route chain, and numba's kernels are not loaded
+    in this process yet; else :mod:`evenergy.predict.segment_kernels`."""
+    from evenergy.predict import segment_layout as SL
+
+    if not routes and rows <= SL.AOT_MAX_ROWS and "evenergy.predict.segment_kernels" not in sys.modules:
+        from evenergy.engine import aot
+
+        module = aot.load(unit=SL.SEGMENTS)
+        if module is not None:
+            return module
+    from evenergy.predict import segment_kernels
+
+    return segment_kernels
 
 
 def _route_order(segments: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
@@ -703,6 +722,7 @@ __all__ = [
     "MILE_M",
     "normalize_segments",
     "predict_segments",
+    "kernels",
     "segments_summary",
     "TABLE_SPEEDS_KMH",
     "TABLE_GRADES_PCT",
