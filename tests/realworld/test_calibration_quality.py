@@ -136,6 +136,68 @@ def test_one_temperature_keeps_the_hvac_prior_and_says_so():
     assert fields["aux_base_load_w"] / eta + hv == pytest.approx(standing, rel=0.01)
 
 
+def test_a_prior_heater_the_standing_power_cannot_hold_is_lowered_and_said():
+    """All trips at 8 C with the heater off (the driver's choice, or a heat pump at rest): the prior's
+    200 W/K below 18 C would be 2 kW, four times the standing power. Before, the 12 V load went to 0 W
+    and the prior's heater stayed, over-predicting every trip at that temperature by the difference."""
+    true = load_vehicle("bmw-i3-60ah").replace(rescale_pack=False, aux_base_load_w=420.0, hvac_heating_w_per_k=0.0)
+    prior = true.replace(rescale_pack=False, aux_base_load_w=250.0, hvac_heating_w_per_k=200.0)
+    trips = _hvac_logs(true, [8.0, 8.0, 8.0])
+    fields, report = fit_hvac_from_battery(trips, prior)
+    eta = prior.aux_dcdc_efficiency * prior.aux_lv_battery_efficiency
+    standing = 420.0 / eta  # what the car draws at rest: the 12 V load alone (hand calculation)
+    assert not report["identified"]["hvac_heating_w_per_k"]
+    # the standing power is reproduced, the 12 V load at its floor (250 W less the prior's 150 W) and the
+    # heater holding the rest, well under the prior
+    assert fields["aux_base_load_w"] == pytest.approx(100.0, rel=0.02)
+    kh = fields["hvac_heating_w_per_k"]
+    assert kh == pytest.approx((standing - 100.0 / eta) / (18.0 - 8.0), rel=0.02)
+    assert kh < 0.25 * 200.0
+    hv = auxiliary.hvac_power(8.0, 18.0, 24.0, kh, prior.hvac_cooling_w_per_k, 5000.0, 3000.0)
+    assert fields["aux_base_load_w"] / eta + hv == pytest.approx(standing, rel=0.01)
+    note = next(n for n in report["notes"] if n.startswith("heating slope"))
+    assert "lowered from the prior 200" in note and "100 W for the 12 V load" in note
+
+
+def test_a_prior_heater_within_the_standing_power_stays_the_prior():
+    """The same trips with a true heater above the prior's: the prior fits inside the standing power and is
+    kept as before (the 12 V load takes the difference)."""
+    true = load_vehicle("bmw-i3-60ah").replace(rescale_pack=False, aux_base_load_w=420.0, hvac_heating_w_per_k=300.0)
+    prior = true.replace(rescale_pack=False, aux_base_load_w=250.0, hvac_heating_w_per_k=200.0)
+    fields, report = fit_hvac_from_battery(_hvac_logs(true, [8.0, 8.0, 8.0]), prior)
+    assert fields["hvac_heating_w_per_k"] == 200.0
+    assert any("heating slope kept at the prior" in n for n in report["notes"])
+
+
+def test_calibrate_with_a_prior_heater_the_car_does_not_use_beats_the_baseline():
+    """Six simulated stop-and-go trips at 8 C of a car whose heater stays off (12 V load 420 W), calibrated
+    from a vehicle whose prior heats at 200 W/K below 18 C, odd trips train, even validate. Measured
+    before the standing power bounded an unidentified slope: held-out median 27.1 %, largest 43.4 %,
+    12 V load 0 W, against the baseline's 4.9 % (the failure of logs without heater power at one
+    temperature); after: 1.5 % / 2.0 %."""
+    from evenergy.realworld.calibration import calibrate
+
+    true = load_vehicle("bmw-i3-60ah").replace(rescale_pack=False, aux_base_load_w=420.0, hvac_heating_w_per_k=0.0)
+    prior = true.replace(rescale_pack=False, aux_base_load_w=250.0, hvac_heating_w_per_k=200.0)
+    frames = []
+    drives_ = [(4, 60, 120, 12.0), (5, 45, 200, 15.0), (3, 90, 300, 20.0), (6, 40, 150, 10.0), (4, 60, 400, 25.0)]
+    for k, (n, stop_s, drive_s, v) in enumerate([*drives_, (5, 50, 180, 14.0)]):
+        t, vs = _stop_and_go(n, stop_s, drive_s, v)
+        cond = Conditions(temp_c=8.0, battery_temp_c=8.0, soc0=0.7, hvac=True)
+        ts = simulate(true, Trace(f"t{k}", t, vs, np.zeros_like(t)), "backward", cond).timeseries
+        p = np.concatenate((ts["p_batt_w"].to_numpy()[1:], [ts["p_batt_w"].to_numpy()[-1]]))
+        df = pd.DataFrame({"time_s": t, "speed_mps": vs, "p_batt_w": p, "ambient_temp_c": 8.0, "batt_temp_c": 8.0})
+        df.attrs = {"trip": f"trip{k + 1}", "source_file": f"trip{k + 1}.csv"}
+        frames.append(df)
+    res = calibrate(frames, prior, split="odd-even", parameters=["rolling_resistance_coefficient"], lag_s=0.0)
+    physics = res.validation.overall
+    baseline = res.baseline["validation"]
+    assert physics["trip_energy_max_abs_pct"] < 5.0
+    assert physics["trip_energy_median_abs_pct"] < baseline["trip_energy_median_abs_pct"]
+    assert res.hvac["aux_base_load_w"] > 50.0
+    assert any(w["code"] == "hvac_prior" and "lowered from the prior" in w["message"] for w in res.warnings)
+
+
 # ---------------------------------------------------------------------------------------------
 # the torque path
 

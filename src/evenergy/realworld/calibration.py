@@ -438,13 +438,16 @@ def fit_hvac_from_battery(trips: Sequence[TripData], base) -> tuple[dict[str, fl
     A slope is identified only with points on its side of the band, distances to the band that spread
     over :data:`MIN_BRANCH_SPREAD_K` (a point inside the band counts at distance 0) and a design matrix
     of full rank with it (heating tried first; no more terms than points);
-    otherwise it stays at the prior and the report says so.
+    otherwise it stays at the prior and the report says so, unless the prior asks more than the standing
+    power holds: where the prior HVAC would leave the 12 V load below its prior less one standard
+    deviation (:data:`PRIORS`), the unidentified slope is lowered to what the standing power leaves above
+    that floor (a linear least squares between 0 and the prior), and the report says that instead.
     ``P_base`` is always set by the points (then at least one), so that an unidentified HVAC term can
     not be absorbed by the 12 V load: the 12 V load is what the standing power leaves after the HVAC
     (prior or fitted) at the trips' temperatures. Returns the vehicle fields and a report with
     ``points``, ``identified`` per term, ``notes`` (the terms kept at their prior) and ``source``.
     """
-    from scipy.optimize import least_squares
+    from scipy.optimize import least_squares, lsq_linear
 
     from evenergy.physics import auxiliary
 
@@ -508,16 +511,51 @@ def fit_hvac_from_battery(trips: Sequence[TripData], base) -> tuple[dict[str, fl
     report["identified"] = {"aux_base_load_w": True, "hvac_heating_w_per_k": fit_h, "hvac_cooling_w_per_k": fit_c}
     span = f"{T.min():.1f} to {T.max():.1f} C over {T.size} trip(s)"
     report["temperature_span"] = span
-    if not fit_h:
-        report["notes"].append(
-            f"heating slope kept at the prior {kh0:g} W/K ({branch}): {cold.size} standing trip(s) below "
-            f"{lo:g} C ({span}) do not identify it"
-        )
-    if not fit_c:
-        report["notes"].append(
-            f"cooling slope kept at the prior {kc0:g} W/K: {warm.size} standing trip(s) above {hi:g} C ({span}) "
-            "do not identify it"
-        )
+    # an unidentified slope whose prior asks more than the standing power holds: the standing power
+    # bounds it. With the 12 V load at its floor, the slope is what the standing power leaves (never
+    # above the prior); the 12 V load is then refitted with it.
+    aux_sd = _PRIOR_BY_NAME["aux_base_load_w"].sd
+    floor = max(base.aux_base_load_w - aux_sd, 0.0) / eta
+    lowered: dict[str, float] = {}
+    if p0 < floor:
+        free = [(k, c) for k, c, fitted in (("h", h_col, fit_h), ("c", c_col, fit_c)) if not fitted and c.max() > 0]
+        if free:
+            fixed_h = kh if fit_h else 0.0
+            fixed_c = kc if fit_c else 0.0
+            rest = P - model((floor, fixed_h, fixed_c))
+            design = np.column_stack([c for _, c in free]) * w[:, None]
+            caps = [kh0 if k == "h" else kc0 for k, _ in free]
+            sol = lsq_linear(design, rest * w, bounds=(np.zeros(len(free)), np.maximum(caps, 1e-12)))
+            for (k, _), value in zip(free, sol.x, strict=True):
+                lowered[k] = float(value)
+            kh = lowered.get("h", kh)
+            kc = lowered.get("c", kc)
+            r = least_squares(
+                lambda x: (model((x[0], kh, kc)) - P) * w,
+                [max(floor, 1.0)],
+                bounds=([0.0], [20_000.0]),
+                loss="soft_l1",
+                f_scale=300.0,
+            )
+            p0 = float(r.x[0])
+    names = {"h": ("heating", kh0, cold.size, f"below {lo:g} C"), "c": ("cooling", kc0, warm.size, f"above {hi:g} C")}
+    for k, fitted in (("h", fit_h), ("c", fit_c)):
+        if fitted:
+            continue
+        label, prior_k, n_side, side_text = names[k]
+        extra = f" ({branch})" if k == "h" else ""
+        if k in lowered:
+            report["notes"].append(
+                f"{label} slope lowered from the prior {prior_k:g} to {lowered[k]:.0f} W/K{extra}: {n_side} standing "
+                f"trip(s) {side_text} ({span}) do not identify it, and at the prior the standing battery power "
+                f"would leave less than {floor * eta:.0f} W for the 12 V load (the vehicle's "
+                f"{base.aux_base_load_w:g} W less its prior's {aux_sd:g} W)"
+            )
+        else:
+            report["notes"].append(
+                f"{label} slope kept at the prior {prior_k:g} W/K{extra}: {n_side} standing trip(s) {side_text} "
+                f"({span}) do not identify it"
+            )
     if p0 <= 1.0:
         report["notes"].append(
             f"12 V load driven to 0 W: the HVAC terms at the trips' temperatures ({span}) exceed the standing "
