@@ -136,6 +136,31 @@ def test_one_temperature_keeps_the_hvac_prior_and_says_so():
     assert fields["aux_base_load_w"] / eta + hv == pytest.approx(standing, rel=0.01)
 
 
+def test_a_comfort_band_the_standing_points_show_is_fitted():
+    """A driver who heats only below 14 C (the vehicle file says 18 C): with the band kept at 18 C the
+    heating slope and the 12 V load come out wrong; the standing points identify the edge."""
+    true = load_vehicle("bmw-i3-60ah").replace(
+        rescale_pack=False, aux_base_load_w=420.0, hvac_heating_w_per_k=300.0, hvac_comfort_low_c=14.0
+    )
+    prior = true.replace(rescale_pack=False, aux_base_load_w=250.0, hvac_heating_w_per_k=150.0, hvac_comfort_low_c=18.0)
+    trips = _hvac_logs(true, [-5.0, 0.0, 4.0, 8.0, 11.0, 15.0, 17.0, 21.0])
+    fields, report = fit_hvac_from_battery(trips, prior)
+    assert fields["hvac_comfort_low_c"] == pytest.approx(14.0, abs=0.5)
+    assert fields["hvac_comfort_high_c"] == prior.hvac_comfort_high_c  # no cooling points: kept
+    assert fields["hvac_heating_w_per_k"] == pytest.approx(300.0, rel=0.05)
+    assert fields["aux_base_load_w"] == pytest.approx(420.0, rel=0.05)
+    fit = report["comfort_band_fit"]
+    assert fit["prior_band_c"] == [18.0, 24.0] and fit["loo_rms_w"] < 0.9 * fit["prior_loo_rms_w"]
+
+
+def test_the_vehicles_comfort_band_stays_where_the_points_agree_with_it():
+    true = load_vehicle("bmw-i3-60ah").replace(rescale_pack=False, aux_base_load_w=420.0, hvac_heating_w_per_k=300.0)
+    prior = true.replace(rescale_pack=False, aux_base_load_w=250.0, hvac_heating_w_per_k=150.0)
+    fields, report = fit_hvac_from_battery(_hvac_logs(true, [-5.0, 0.0, 4.0, 8.0, 11.0, 15.0, 21.0]), prior)
+    assert "hvac_comfort_low_c" not in fields and "comfort_band_fit" not in report
+    assert fields["hvac_heating_w_per_k"] == pytest.approx(300.0, rel=0.02)
+
+
 def test_a_prior_heater_the_standing_power_cannot_hold_is_lowered_and_said():
     """All trips at 8 C with the heater off (the driver's choice, or a heat pump at rest): the prior's
     200 W/K below 18 C would be 2 kW, four times the standing power. Before, the 12 V load went to 0 W

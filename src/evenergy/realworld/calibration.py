@@ -114,6 +114,7 @@ __all__ = [
     "fit_hvac_from_battery",
     "model_battery_power",
     "quality_warnings",
+    "select_comfort_band",
     "signals_used",
     "standstill_points",
     "split_trips",
@@ -432,7 +433,8 @@ def fit_hvac_from_battery(trips: Sequence[TripData], base) -> tuple[dict[str, fl
     ``P(T) = P_base + k_h max(T_low - T, 0) + k_c max(T - T_high, 0)`` with ``P_base`` the 12 V load
     through the DC/DC converter and 12 V battery (``aux_base_load_w / (eta_dcdc eta_lv)``), ``k_h`` the
     heating slope (a resistive heater or, smaller, a heat pump: the vehicle prior says which), ``k_c``
-    the cooling slope, the comfort band ``[T_low, T_high]`` kept at the vehicle's. Fitted on one point
+    the cooling slope, the comfort band ``[T_low, T_high]`` the vehicle's unless the points identify
+    another (:func:`select_comfort_band`, for an identified slope's edge). Fitted on one point
     per trip (:func:`standstill_points`), weighted by the standing time.
 
     A slope is identified only with points on its side of the band, distances to the band that spread
@@ -490,6 +492,13 @@ def fit_hvac_from_battery(trips: Sequence[TripData], base) -> tuple[dict[str, fl
             else:
                 fit_c = True
     kh0, kc0 = base.hvac_heating_w_per_k, base.hvac_cooling_w_per_k
+    band = select_comfort_band(T, P, w, fit_h, fit_c, base)
+    if band is not None:
+        lo, hi = band["comfort_band_c"]
+        report["comfort_band_c"] = [lo, hi]
+        report["comfort_band_fit"] = band
+        cold, warm = T[T < lo], T[T > hi]
+        h_col, c_col = np.maximum(lo - T, 0.0), np.maximum(T - hi, 0.0)
 
     def model(q, T=T):
         p0, kh, kc = q
@@ -566,7 +575,89 @@ def fit_hvac_from_battery(trips: Sequence[TripData], base) -> tuple[dict[str, fl
         "aux_base_load_w": float(p0 * eta),
         "hvac_heating_w_per_k": float(kh),
         "hvac_cooling_w_per_k": float(kc),
+        **({"hvac_comfort_low_c": float(lo), "hvac_comfort_high_c": float(hi)} if band is not None else {}),
     }, report
+
+
+#: Heating edges :func:`select_comfort_band` tries [C]: heating starts below 8-22 C ([AS] the span of
+#: climate-control set points and of drivers' habits).
+COMFORT_LOW_RANGE_C = (8.0, 22.0)
+#: Cooling edges :func:`select_comfort_band` tries [C]: cooling starts above 18-30 C ([AS], as above).
+COMFORT_HIGH_RANGE_C = (18.0, 30.0)
+#: Step of the edges' grid [K].
+COMFORT_GRID_K = 0.5
+#: Standing trips that must lie more than 1 K beyond a fitted edge, on its side [-].
+COMFORT_MIN_POINTS = 3
+#: Share by which the band's leave-one-out error must beat the vehicle's band to replace it [-].
+COMFORT_MIN_GAIN = 0.10
+
+
+def _loo_rms(X: np.ndarray, y: np.ndarray, w: np.ndarray) -> float:
+    """Leave-one-out RMS residual of the weighted linear least squares ``X b = y`` (hat-matrix form)."""
+    Xw, yw = X * w[:, None], y * w
+    H = Xw @ np.linalg.pinv(Xw)
+    r = yw - H @ yw
+    h = np.clip(np.diag(H), 0.0, 0.999)
+    return float(np.sqrt(np.mean((r / (1.0 - h)) ** 2)))
+
+
+def select_comfort_band(
+    T: np.ndarray, P: np.ndarray, w: np.ndarray, fit_h: bool, fit_c: bool, base
+) -> dict[str, Any] | None:
+    """The comfort band the standing points identify, or None to keep the vehicle's.
+
+    For the identified branches only (``fit_h``: the heating edge, ``fit_c``: the cooling edge), every
+    edge on the grid of :data:`COMFORT_LOW_RANGE_C` / :data:`COMFORT_HIGH_RANGE_C` with at least
+    :data:`COMFORT_MIN_POINTS` points more than 1 K beyond it is scored by the leave-one-out error of the
+    linear model ``P = P_base + k_h max(T_low - T, 0) + k_c max(T - T_high, 0)`` (an unidentified
+    slope held at the vehicle's); the best band replaces the vehicle's only if its error is at least
+    :data:`COMFORT_MIN_GAIN` lower. Returns ``{"comfort_band_c", "prior_band_c", "loo_rms_w",
+    "prior_loo_rms_w"}`` (errors weighted as the fit's points) or None.
+    """
+    if not (fit_h or fit_c):
+        return None
+    lo0, hi0 = base.hvac_comfort_low_c, base.hvac_comfort_high_c
+
+    caps = (base.hvac_max_heating_w, base.hvac_max_cooling_w)
+
+    def score(lo: float, hi: float) -> float:
+        # the heater and the A/C saturate at their largest power: a fitted branch's distances are clipped
+        # where its slope puts the power at the cap
+        dists = (np.maximum(lo - T, 0.0), np.maximum(T - hi, 0.0))
+        priors = (base.hvac_heating_w_per_k, base.hvac_cooling_w_per_k)
+        fitted = (fit_h, fit_c)
+        y = P - sum(np.minimum(k * d, cap) for f, d, k, cap in zip(fitted, dists, priors, caps, strict=True) if not f)
+        cols = [d for f, d in zip(fitted, dists, strict=True) if f]
+        if T.size <= len(cols) + 1:
+            return float("inf")
+        caps_fitted = [cap for f, cap in zip(fitted, caps, strict=True) if f]
+        clipped = cols
+        for _ in range(5):  # fixed point of the slopes and the clipped distances
+            X = np.column_stack([np.ones_like(T), *clipped])
+            slopes = np.linalg.lstsq(X * w[:, None], y * w, rcond=None)[0][1:]
+            clipped = [
+                np.minimum(d, cap / k) if k > 0 else d for d, k, cap in zip(cols, slopes, caps_fitted, strict=True)
+            ]
+        return _loo_rms(np.column_stack([np.ones_like(T), *clipped]), y, w)
+
+    prior = score(lo0, hi0)
+    best = (prior, lo0, hi0)
+    step = COMFORT_GRID_K
+    los = np.arange(COMFORT_LOW_RANGE_C[0], COMFORT_LOW_RANGE_C[1] + step / 2, step) if fit_h else [lo0]
+    his = np.arange(COMFORT_HIGH_RANGE_C[0], COMFORT_HIGH_RANGE_C[1] + step / 2, step) if fit_c else [hi0]
+    for lo in los:
+        if fit_h and np.sum(T < lo - 1.0) < COMFORT_MIN_POINTS:
+            continue
+        for hi in his:
+            if hi < lo or (fit_c and np.sum(T > hi + 1.0) < COMFORT_MIN_POINTS):
+                continue
+            e = score(float(lo), float(hi))
+            if e < best[0]:
+                best = (e, float(lo), float(hi))
+    e, lo, hi = best
+    if not (np.isfinite(prior) and e <= (1.0 - COMFORT_MIN_GAIN) * prior) or (lo, hi) == (lo0, hi0):
+        return None
+    return {"comfort_band_c": [lo, hi], "prior_band_c": [lo0, hi0], "loo_rms_w": e, "prior_loo_rms_w": prior}
 
 
 # ---------------------------------------------------------------------------------------------
