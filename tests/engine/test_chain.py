@@ -98,8 +98,8 @@ def test_segment_kernel_wheel_to_battery_is_the_engine_step(s):
     # the segment's road load on a grade given as rise over run is the engine's on that angle
     sg = np.zeros(SK.SG_N)
     sg[SK.SG_MASS], sg[SK.SG_WIND], sg[SK.SG_CRR] = sc[C.SC_MASS], sc[C.SC_WIND], sc[C.SC_CRR]
-    f_r0, f_g = SK.grade_loads(np.tan(s["grade"]), sg)
-    f_seg = SK.road_force(v, (s["v1"] - s["v0"]) / s["dt"], f_r0, f_g, cv.vp, sg)
+    f_r0, f_g = SK.grade_loads(np.tan(s["grade"]), sg, sg[SK.SG_CRR])
+    f_seg = SK.road_force(v, (s["v1"] - s["v0"]) / s["dt"], f_r0, f_g, cv.vp, sg, cv.vp[C.VP_RHO])
     assert f_seg == pytest.approx(f, rel=1e-12, abs=1e-9)
 
 

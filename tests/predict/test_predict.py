@@ -50,7 +50,9 @@ def test_predict_equals_the_engine_for_the_same_inputs():
     spec = load_vehicle(ZOE)
     pred = P.predict_trip(ZOE, "wltc3b", soc0=0.8, temp_c=2.0, payload_kg=150.0, wind_mps=4.0, surface="wet-asphalt")
     cond = Conditions(payload_kg=150.0, wind_mps=4.0, temp_c=2.0, soc0=0.8, crr=spec.crr * 1.2)
-    ref = simulate(ZOE, "wltc3b", "backward", cond).summary
+    # the air at 2 C, by the ideal-gas law from the file's density at 20 C
+    cold_air = spec.replace(rescale_pack=False, air_density_kg_m3=spec.air_density_kg_m3 * 293.15 / 275.15)
+    ref = simulate(cold_air, "wltc3b", "backward", cond).summary
     s = pred.summary
     assert s["energy_kwh"] == pytest.approx(ref["energy_kwh"], rel=1e-12)
     assert s["soc_end"] == pytest.approx(ref["soc_end"], rel=1e-12)

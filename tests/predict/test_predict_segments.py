@@ -51,9 +51,13 @@ def test_constant_speed_segment_by_hand_and_hvac_per_segment():
     out = P.predict_segments(df, ZOE)
     # constant speed: energy proportional to length
     assert out["energy_wh"].iloc[1] == pytest.approx(2 * out["energy_wh"].iloc[0], rel=1e-12)
-    # heating at -10 C over the segment's 50 s
+    # heating at -10 C over the segment's 50 s, beside the same cruise in the air of -10 C (ideal gas from the
+    # file's density at 20 C) with no heating
     p_heat = min(spec.hvac_heating_w_per_k * (spec.hvac_comfort_low_c + 10), spec.hvac_max_heating_w)
-    assert out["energy_wh"].iloc[2] - out["energy_wh"].iloc[0] == pytest.approx(p_heat * 50.0 / 3600.0, rel=1e-9)
+    cold_air = spec.replace(rescale_pack=False, air_density_kg_m3=spec.air_density_kg_m3 * 293.15 / 263.15)
+    dense = P.predict_segments(df.iloc[:1], cold_air)["energy_wh"].iloc[0]
+    assert out["energy_wh"].iloc[2] - dense == pytest.approx(p_heat * 50.0 / 3600.0, rel=1e-9)
+    assert dense > out["energy_wh"].iloc[0]  # the denser air costs more
     # each stop costs energy, less than its kinetic energy (regeneration returns part of it)
     stops = P.predict_segments(
         pd.DataFrame(

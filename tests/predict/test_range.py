@@ -42,8 +42,15 @@ def test_cold_range_is_shorter_by_the_heating_power(warm):
     cyc = get_cycle("wltc3b")
     p_heat = min(spec.hvac_heating_w_per_k * (spec.hvac_comfort_low_c + 10.0), spec.hvac_max_heating_w)
     extra = p_heat * cyc.duration_s / 3600.0 / (cyc.distance_m / 1000.0)
+    # and the denser air: 0.5 (rho(-10 C) - rho(20 C)) CdA v^3 at the wheels, ideal gas at constant pressure,
+    # through the drivetrain in traction (efficiency 0.8-1) and off the braking in deceleration
+    t, v = np.asarray(cyc.time_s), np.asarray(cyc.speed_mps)
+    v_mid = 0.5 * (v[1:] + v[:-1])
+    d_rho = spec.air_density_kg_m3 * (293.15 / 263.15 - 1.0)
+    aero = 0.5 * d_rho * spec.cda_m2 * np.sum(v_mid**3 * np.diff(t)) / 3600.0 / (cyc.distance_m / 1000.0)
     # (at the battery terminals; the SOC leaves the regeneration taper near full charge a little sooner)
-    assert 0.97 * extra < cold.consumption_wh_per_km - warm.consumption_wh_per_km < 1.03 * extra
+    d = cold.consumption_wh_per_km - warm.consumption_wh_per_km
+    assert 0.97 * (extra + 0.8 * aero) < d < 1.03 * (extra + aero / 0.8)
 
 
 def test_reserve_shortens_the_range_in_proportion(warm):

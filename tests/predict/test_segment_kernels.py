@@ -83,14 +83,18 @@ def test_both_segment_kernels_give_the_chain_where_the_charge_limit_binds():
     sc[SK.SG_KH], sc[SK.SG_KC] = s.hvac_heating_w_per_k, s.hvac_cooling_w_per_k
     sc[SK.SG_PH], sc[SK.SG_PC] = s.hvac_max_heating_w, s.hvac_max_cooling_w
     sc[SK.SG_HVAC], sc[SK.SG_TEMP] = 1.0, 20.0
+    # each segment's air density (ideal gas from the vehicle's at 20 C) and rolling resistance at its temperature
+    sc[SK.SG_RHO_T], sc[SK.SG_CRR_K] = 1.0, 0.01
     cc = SK.call_constants(vp, loss, bat)
     ref = np.empty(n)
     n_fixed_point = 0
     for i in range(n):
         v = V[i] / 3.6
-        f_r0, f_g = SK.grade_loads(Gp[i] / 100.0, sc)
+        rho = vp[C.VP_RHO] * 293.15 / (T[i] + 273.15)
+        crr = s.crr * max(1.0 + 0.01 * (20.0 - T[i]), 0.5)
+        f_r0, f_g = SK.grade_loads(Gp[i] / 100.0, sc, crr)
         paux = SK.aux_power(T[i], sc)
-        f = SK.road_force(v, 0.0, f_r0, f_g, vp, sc)
+        f = SK.road_force(v, 0.0, f_r0, f_g, vp, sc, rho)
         n_fixed_point += SK.p_elec_fast(v, f, vp, loss, paux, cc)[1] > 0.0
         tc = L[i] / v
         ref[i] = (SK.p_elec_loss(v, f, vp, loss, bat, paux) * tc + paux * tc) / 3600.0

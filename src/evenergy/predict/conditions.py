@@ -24,6 +24,7 @@ import numpy as np
 from evenergy import bounds as B
 from evenergy._util.io import read_text_bounded
 from evenergy.errors import ModelFileError, SimulationError
+from evenergy.vehicle.temperature import TemperatureModel
 
 # ------------------------------------------------------------------------------------------------
 # road surfaces
@@ -63,6 +64,27 @@ def resolve_crr(spec, surface: str | float | None = None) -> float | None:
             ) from None
     B.check("crr", val, where="surface")
     return val
+
+
+def ambient_road_load(spec, temp_c: float, crr: float | None):
+    """The vehicle and rolling resistance of a prediction at ambient ``temp_c``, as validated.
+
+    ``calibrate`` and ``validate`` let the road load follow each trip's ambient temperature
+    (:class:`~evenergy.vehicle.temperature.TemperatureModel`): the air density by the ideal-gas law from the
+    vehicle file's value at 20 C (11.4 % denser at -10 C), and, for a calibrated vehicle whose record
+    holds one, the rolling resistance's temperature coefficient. A prediction at ``temp_c`` does the
+    same, so that a calibrated car is predicted with the model its held-out trips scored. ``crr``
+    given (a ``surface``) is kept. Returns ``(spec, crr)``; the spec keeps its ``source_file``.
+    """
+    tm = TemperatureModel.for_vehicle(spec)
+    out = spec
+    if tm.air_density_from_temp:
+        rho = float(tm.rho(spec, float(temp_c)))
+        if rho != spec.air_density_kg_m3:
+            out = spec.replace(rescale_pack=False, air_density_kg_m3=rho, source_file=spec.source_file)
+    if crr is None and tm.crr_temp_coeff_per_k != 0.0:
+        crr = float(np.clip(tm.crr(spec, float(temp_c)), 0.0, 0.2))
+    return out, crr
 
 
 # ------------------------------------------------------------------------------------------------

@@ -12,9 +12,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from evenergy import bounds as B
 from evenergy.errors import SimulationError
 from evenergy.predict.conditions import (
     _check_soc,
+    ambient_road_load,
     energy_interval,
     resolve_crr,
 )
@@ -137,7 +139,8 @@ def predict_range(
     cycle : str, pathlib.Path or Cycle
         The driving pattern repeated (a cycle name, file or trace), unless ``speed_kmh`` is given.
     temp_c : float
-        Ambient temperature [degC].
+        Ambient temperature [degC]: the HVAC, the battery, and the road load as ``validate`` models it there
+        (:func:`~evenergy.predict.conditions.ambient_road_load`).
     payload_kg : float
         Mass carried beyond the curb mass [kg].
     wind_mps : float
@@ -184,10 +187,10 @@ def predict_range(
     price = _check_price(price_per_kwh)
     if soc0 <= reserve:
         raise SimulationError(f"range: the SOC {soc0 * 100:g} % is not above the reserve {reserve * 100:g} %")
-    cond = Conditions(
-        payload_kg=payload_kg, wind_mps=wind_mps, temp_c=temp_c, soc0=soc0, crr=resolve_crr(spec, surface), hvac=hvac
-    ).validate()
     interval = energy_interval(spec, confidence, calibration)
+    B.check("temp_c", temp_c, where="range")
+    spec, crr = ambient_road_load(spec, temp_c, resolve_crr(spec, surface))
+    cond = Conditions(payload_kg=payload_kg, wind_mps=wind_mps, temp_c=temp_c, soc0=soc0, crr=crr, hvac=hvac).validate()
     if speed_kmh is not None:
         if not (0 < speed_kmh <= spec.max_speed_kmh):
             raise SimulationError(f"speed_kmh: expected a speed in 0..{spec.max_speed_kmh:g} km/h, found {speed_kmh:g}")

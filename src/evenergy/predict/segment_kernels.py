@@ -46,6 +46,7 @@ from evenergy.predict.segment_layout import (
     SG_ACC,
     SG_AUX,
     SG_CRR,
+    SG_CRR_K,
     SG_DEC,
     SG_HVAC,
     SG_IDLE,
@@ -55,10 +56,12 @@ from evenergy.predict.segment_layout import (
     SG_N,
     SG_PC,
     SG_PH,
+    SG_RHO_T,
     SG_TEMP,
     SG_THI,
     SG_TLO,
     SG_WIND,
+    T_REF_C,
 )
 
 _jit = njit(cache=True, nogil=True, inline="always")
@@ -159,15 +162,27 @@ def aux_power(temp, sc):
 
 
 @_jit
-def grade_loads(g, sc):
-    """The chain's rolling (without its B v term) and grade forces on a grade given as rise over run."""
-    return C.slope_loads(sc[SG_MASS], sc[SG_CRR], g)
+def ambient(temp, sc, vp):
+    """Air density (kg/m^3) and rolling-resistance coefficient at an ambient temperature (C): the road
+    load's temperature model of calibrate and validate (``sc[SG_RHO_T]``, ``sc[SG_CRR_K]``)."""
+    rho = vp[C.VP_RHO]
+    if sc[SG_RHO_T] > 0.0:
+        rho = rho * (T_REF_C + 273.15) / (temp + 273.15)
+    crr = sc[SG_CRR] * max(1.0 + sc[SG_CRR_K] * (T_REF_C - temp), 0.5)
+    return rho, crr
 
 
 @_jit
-def road_force(v, a, f_r0, f_g, vp, sc):
-    """Force (N) the wheels supply at speed v and acceleration a: the chain's road load (eq. 9-13)."""
-    _, _, _, f = C.road_load(v, a, sc[SG_MASS], sc[SG_WIND], vp[C.VP_RHO], f_r0, f_g, vp)
+def grade_loads(g, sc, crr):
+    """The chain's rolling (without its B v term) and grade forces on a grade given as rise over run."""
+    return C.slope_loads(sc[SG_MASS], crr, g)
+
+
+@_jit
+def road_force(v, a, f_r0, f_g, vp, sc, rho):
+    """Force (N) the wheels supply at speed v and acceleration a in air of density rho: the chain's road
+    load (eq. 9-13)."""
+    _, _, _, f = C.road_load(v, a, sc[SG_MASS], sc[SG_WIND], rho, f_r0, f_g, vp)
     return f
 
 
@@ -264,7 +279,7 @@ def p_elec_loss(v, f, vp, loss, bat, p_aux_const):
 
 
 @njit(cache=True, nogil=True)
-def stop_energy(V, f_r0, f_g, vp, sc, loss, bat, p_aux_const, cc):
+def stop_energy(V, f_r0, f_g, rho, vp, sc, loss, bat, p_aux_const, cc):
     """Electric energy (J, before auxiliaries) of one stop at peak speed V: 0 -> V at the acceleration,
     V -> 0 at the deceleration, each integrated over speed (dt = dv / a), piecewise Gauss-Legendre
     between the speeds where the regeneration limits change. ``cc``: :func:`call_constants`."""
@@ -294,7 +309,7 @@ def stop_energy(V, f_r0, f_g, vp, sc, loss, bat, p_aux_const, cc):
             half = 0.5 * (hi - lo)
             for q in range(_GL8.shape[0]):
                 v = mid + half * _GL8[q, 0]
-                f = road_force(v, acc, f_r0, f_g, vp, sc)
+                f = road_force(v, acc, f_r0, f_g, vp, sc, rho)
                 e += half * _GL8[q, 1] * p_elec_cc(v, f, vp, loss, bat, p_aux_const, cc) / abs(acc)
             lo = hi
     return e
@@ -305,9 +320,10 @@ def stop_table_into(tbl, vp, sc, loss, gmin, dg, dv, bat, cc):
     """Stop energies into ``tbl`` (rows grade gmin + k dg, columns peak speed j dv; in parallel over grades)."""
     p_aux = aux_power(sc[SG_TEMP], sc)
     for k in prange(tbl.shape[0]):
-        f_r0, f_g = grade_loads(gmin + k * dg, sc)
+        rho, crr = ambient(sc[SG_TEMP], sc, vp)  # the stops at the call's temperature
+        f_r0, f_g = grade_loads(gmin + k * dg, sc, crr)
         for j in range(tbl.shape[1]):
-            tbl[k, j] = stop_energy(j * dv, f_r0, f_g, vp, sc, loss, bat, p_aux, cc)
+            tbl[k, j] = stop_energy(j * dv, f_r0, f_g, rho, vp, sc, loss, bat, p_aux, cc)
 
 
 def stop_table(vp, sc, loss, vmax_mps, gmin, gmax, bat=None):
@@ -316,13 +332,17 @@ def stop_table(vp, sc, loss, vmax_mps, gmin, gmax, bat=None):
 
 
 @_jit
-def _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg):
+def _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg, vp):
     """Segment i up to its powertrain: cruise speed (m/s), the grade's rolling and grade forces (N), the
-    cruise time (s), the stops' energy (J), the auxiliaries' power (W) and the duration (s)."""
+    cruise time (s), the stops' energy (J), the auxiliaries' power (W), the duration (s) and the air
+    density (kg/m^3) at its temperature. The stops' energies come from the call's table (at the call's
+    temperature)."""
     v = V[i] * (1.0 / 3.6)
     g = Gp[i] * 0.01
-    f_r0, f_g = grade_loads(g, sc)
-    paux = aux_power(T[i] if hasT else sc[SG_TEMP], sc)
+    temp = T[i] if hasT else sc[SG_TEMP]
+    rho, crr = ambient(temp, sc, vp)
+    f_r0, f_g = grade_loads(g, sc, crr)
+    paux = aux_power(temp, sc)
     ns = S[i] if hasS else 0.0
     e_st = 0.0
     t_st = 0.0
@@ -338,7 +358,7 @@ def _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg):
         t_st = ns * v * kt
     tc = lc / max(v, 1e-300)  # v is 0 only for stops on a segment of no length (lc 0): no cruise
     idle = I[i] if hasI else ns * sc[SG_IDLE]
-    return v, f_r0, f_g, tc, e_st, paux, tc + t_st + idle
+    return v, f_r0, f_g, tc, e_st, paux, tc + t_st + idle, rho
 
 
 # --- segments, with their feasibility flags --------------------------------------------------------------
@@ -372,20 +392,20 @@ def _point_flags(v, f, p_me, paux, vp, sc, loss, bat):
 
 
 @_jit
-def _segment_flags(v, f, f_r0, f_g, p_me, paux, stops, vp, sc, loss, bat, cc):
+def _segment_flags(v, f, f_r0, f_g, rho, p_me, paux, stops, vp, sc, loss, bat, cc):
     """Flags of a segment whose cruise (speed v, force f) asks the motor's electric power p_me: at the
     cruise, at the peak of a start and, for adhesion, at the end of a stop; and the cruise's electric
     power (W) capped at the motor envelope and the battery's discharge limits."""
     fl, p_max = _point_flags(v, f, p_me, paux, vp, sc, loss, bat)
     if stops:
         # start: force and speed both rise to the peak, the envelope falls: the peak is the worst point
-        fa = road_force(v, sc[SG_ACC], f_r0, f_g, vp, sc)
+        fa = road_force(v, sc[SG_ACC], f_r0, f_g, vp, sc, rho)
         p_a, full = p_elec_fast(v, fa, vp, loss, paux, cc)
         if full > 0.0:
             p_a = p_elec_cc(v, fa, vp, loss, bat, paux, cc)
         fl |= _point_flags(v, fa, p_a, paux, vp, sc, loss, bat)[0]
         # stop: the braking force is largest at standstill, where drag and the B v term vanish
-        fb = road_force(0.0, -sc[SG_DEC], f_r0, f_g, vp, sc)
+        fb = road_force(0.0, -sc[SG_DEC], f_r0, f_g, vp, sc, rho)
         if C.adhesion_flag(fb, C.wheel_power(fb, 1e-3), sc[SG_MASS], vp) > 0.0:
             fl |= FLAG_ADHESION
     return fl, min(p_me, p_max) if p_me > 0.0 else p_me
@@ -428,8 +448,8 @@ def segments_into(out, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
     # 1.4x the time, with a mark stored 1.1x.
     n_redo = 0.0
     for i in prange(n):
-        v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
-        p_me, full = p_elec_fast(v, road_force(v, 0.0, f_r0, f_g, vp, sc), vp, loss, paux, cc)
+        v, f_r0, f_g, tc, e_st, paux, t, rho = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg, vp)
+        p_me, full = p_elec_fast(v, road_force(v, 0.0, f_r0, f_g, vp, sc, rho), vp, loss, paux, cc)
         n_redo += full
         ei = _cruise_energy(p_me, tc, e_st, paux, t)
         _put_energy(out, i, ei, L)
@@ -445,8 +465,8 @@ def segments_redo_into(out, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bat, cc):
     n = L.shape[0]
     hasT, hasS, hasI, kd, kt = _call_setup(L, T, S, I, sc)
     for i in prange(n):
-        v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
-        f = road_force(v, 0.0, f_r0, f_g, vp, sc)
+        v, f_r0, f_g, tc, e_st, paux, t, rho = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg, vp)
+        f = road_force(v, 0.0, f_r0, f_g, vp, sc, rho)
         _, full = p_elec_fast(v, f, vp, loss, paux, cc)
         if full > 0.0:
             ei = _cruise_energy(p_elec_cc(v, f, vp, loss, bat, paux, cc), tc, e_st, paux, t)
@@ -460,15 +480,15 @@ def segments_flagged_into(out, flags, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, 
     n = L.shape[0]
     hasT, hasS, hasI, kd, kt = _call_setup(L, T, S, I, sc)
     for i in prange(n):
-        v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
-        f = road_force(v, 0.0, f_r0, f_g, vp, sc)
+        v, f_r0, f_g, tc, e_st, paux, t, rho = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg, vp)
+        f = road_force(v, 0.0, f_r0, f_g, vp, sc, rho)
         p_me, full = p_elec_fast(v, f, vp, loss, paux, cc)
         if full > 0.0:
             p_me = p_elec_cc(v, f, vp, loss, bat, paux, cc)
         ei = _cruise_energy(p_me, tc, e_st, paux, t)
         _put_energy(out, i, ei, L)
         out[2, i] = t
-        fl, p_lim = _segment_flags(v, f, f_r0, f_g, p_me, paux, hasS and S[i] > 0.0, vp, sc, loss, bat, cc)
+        fl, p_lim = _segment_flags(v, f, f_r0, f_g, rho, p_me, paux, hasS and S[i] > 0.0, vp, sc, loss, bat, cc)
         flags[i] = fl
         out[3, i] = ei - (p_me - p_lim) * tc * (1.0 / 3600.0)
 
@@ -502,8 +522,10 @@ def _routes(order, starts, L, V, Gp, T, S, I, vp, sc, loss, tbl, tg, bats, soc0,
             bat[B_OCV] = ocv
             bat[B_RES] = res
             cc[CC_ACCEPT] = C.charge_acceptance(soc, ocv, res, vp)
-            v, f_r0, f_g, tc, e_st, paux, t = _segment(i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg)
-            p_me = p_elec_cc(v, road_force(v, 0.0, f_r0, f_g, vp, sc), vp, loss, bat, paux, cc)
+            v, f_r0, f_g, tc, e_st, paux, t, rho = _segment(
+                i, L, V, Gp, T, S, I, hasT, hasS, hasI, kd, kt, sc, tbl, tg, vp
+            )
+            p_me = p_elec_cc(v, road_force(v, 0.0, f_r0, f_g, vp, sc, rho), vp, loss, bat, paux, cc)
             out[0, i] = _cruise_energy(p_me, tc, e_st, paux, t)
             out[1, i] = soc
             # charge drawn: the cruise at its terminal power, the stops and idling at their mean power
@@ -556,6 +578,7 @@ __all__ = [
     "battery_at",
     "aux_power",
     "grade_loads",
+    "ambient",
     "road_force",
     "CC_ACCEPT",
     "CC_LOSS_FLOOR",

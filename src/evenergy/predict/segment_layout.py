@@ -38,8 +38,15 @@ from evenergy.engine.aot import Unit
     SG_PC,
     SG_HVAC,
     SG_TEMP,
+    SG_RHO_T,
+    SG_CRR_K,
     SG_N,
-) = range(16)
+) = range(18)
+#: ``sc[SG_RHO_T]`` 1: the air density follows each segment's ambient temperature (ideal gas at constant
+#: pressure from the vehicle's value at :data:`T_REF_C`), 0: the vehicle's value; ``sc[SG_CRR_K]``: the rolling
+#: resistance's temperature coefficient k (1/K), ``Crr(T) = Crr (1 + k (T_REF_C - T))`` clipped to
+#: ``>= 0.5 Crr`` (:class:`evenergy.realworld.trips.TemperatureModel`, whose reference this is).
+T_REF_C = 20.0
 
 #: code -> (column, what it expects); the limits are evenergy.bounds.BOUNDS', passed to validate() as
 #: evenergy.bounds.limits(names in code order)
@@ -184,7 +191,10 @@ __all__ = [
     "SG_PC",
     "SG_HVAC",
     "SG_TEMP",
+    "SG_RHO_T",
+    "SG_CRR_K",
     "SG_N",
+    "T_REF_C",
     "ERRORS",
     "B_SOC",
     "B_OCV",

@@ -18,6 +18,7 @@ from evenergy.predict.conditions import (
     energy_interval,
     resolve_crr,
 )
+from evenergy.vehicle.temperature import TemperatureModel
 
 # ------------------------------------------------------------------------------------------------
 # road segments
@@ -166,7 +167,9 @@ def predict_segments(
     segments : pandas.DataFrame
         One row per segment: ``length_m`` [m] (> 0 ... >= 0), ``speed_kmh`` [km/h] (the travel speed
         between stops, > 0), ``grade_pct`` [%] (rise over run x 100), optional ``temp_c`` [degC]
-        (ambient, per segment; else ``temp_c``), ``stops`` [-] (count of stops inside the segment,
+        (ambient, per segment; else ``temp_c``: the HVAC, the air density and, for a calibrated vehicle, the
+        rolling resistance of the segment's cruise follow it, :class:`~evenergy.vehicle.temperature.TemperatureModel`;
+        its stops are at ``temp_c``), ``stops`` [-] (count of stops inside the segment,
         >= 0) and ``idle_s`` [s] (standstill time; else ``stops x stop_idle_s``).
     vehicle : VehicleSpec or str
         A vehicle, a preset name or a vehicle file.
@@ -323,6 +326,11 @@ def _predict_one(
     spec = load_vehicle(vehicle)
     cv = compile_vehicle(spec)
     crr = resolve_crr(spec, surface)
+    # the road load at each segment's ambient temperature, as calibrate and validate model it: the air
+    # density by the ideal-gas law, a calibrated vehicle's rolling-resistance coefficient (a surface given
+    # keeps its own)
+    tm = TemperatureModel.for_vehicle(spec)
+    crr_k = tm.crr_temp_coeff_per_k if crr is None else 0.0
     for name, val in (
         ("payload_kg", payload_kg),
         ("accel_mps2", accel_mps2),
@@ -391,6 +399,8 @@ def _predict_one(
             s.hvac_max_cooling_w,
             1.0 if hvac else 0.0,
             float(temp_c),
+            1.0 if tm.air_density_from_temp else 0.0,
+            crr_k,
         ]
     )
     if table_range is not None:

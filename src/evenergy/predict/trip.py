@@ -60,8 +60,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from evenergy import bounds as B
 from evenergy.predict.conditions import (
     _check_soc,
+    ambient_road_load,
     energy_interval,
     resolve_crr,
 )
@@ -126,7 +128,8 @@ def predict_trip(
     soc0, reserve : float
         Displayed SOC at the start and the lowest acceptable along the trip [-], 0-1.
     temp_c : float
-        Ambient temperature [degC]; ``battery_temp_c`` [degC] defaults to it.
+        Ambient temperature [degC]: the HVAC, and the road load as ``validate`` models it there
+        (:func:`~evenergy.predict.conditions.ambient_road_load`); ``battery_temp_c`` [degC] defaults to it.
     payload_kg : float
         Mass carried beyond the curb mass [kg].
     wind_mps : float
@@ -177,9 +180,9 @@ def predict_trip(
     >>> from evenergy import predict_trip
     >>> s = predict_trip("renault-zoe-q210", "wltc3b", soc0=0.8, temp_c=10.0).summary
     >>> round(s["distance_km"], 1), round(s["energy_kwh"], 2), s["feasible"]
-    (23.3, 4.13, True)
+    (23.3, 4.18, True)
     >>> [round(e, 2) for e in s["interval_kwh"]]
-    [3.72, 4.54]
+    [3.77, 4.6]
     """
     from evenergy.engine.simulation import Conditions, simulate
     from evenergy.vehicle.spec import load_vehicle
@@ -195,6 +198,8 @@ def predict_trip(
     crr = resolve_crr(spec, surface)
     hw, runs = wind_runs(tp, wind_mps, wind_speed_mps, wind_from_deg)
     interval = energy_interval(spec, confidence, calibration)
+    B.check("temp_c", temp_c, where="trip")
+    spec, crr = ambient_road_load(spec, temp_c, crr)
     tr = tp.trace
     notes: list[str] = list(tp.warnings)
     cond = Conditions(

@@ -31,7 +31,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from evenergy._util.io import read_text_bounded
 from evenergy._util.progress import progress
 from evenergy.errors import EvEnergyError, LogFormatError
 from evenergy.realworld.logs.sessions import (
@@ -44,9 +43,12 @@ from evenergy.realworld.logs.sessions import (
     trip_name,
 )
 from evenergy.units import J_PER_KWH
+from evenergy.vehicle.temperature import MAX_CRR_TEMP_COEFF_PER_K, T_REF_C, TemperatureModel
 
 __all__ = [
+    "MAX_CRR_TEMP_COEFF_PER_K",
     "MECH_SOURCES",
+    "T_REF_C",
     "TemperatureModel",
     "TripData",
     "CHARGE_MIN_S",
@@ -599,51 +601,6 @@ def resolve_mech_source(source: str, has_torque: bool, has_accel: bool, where: s
 
 # ---------------------------------------------------------------------------------------------
 # re-simulation with the engine
-
-#: Reference temperature (C) of the vehicle file's air density and rolling resistance.
-T_REF_C = 20.0
-
-
-@dataclass(frozen=True)
-class TemperatureModel:
-    """How the road load follows the ambient temperature of a trip.
-
-    * air density by the ideal-gas law at constant pressure, ``rho(T) = rho_ref (T_ref + 273.15) /
-      (T + 273.15)`` with ``rho_ref`` the vehicle file's ``air_density_kg_m3`` at ``T_REF_C``;
-    * rolling resistance ``Crr(T) = Crr_ref (1 + k (T_REF_C - T))``, clipped to ``>= 0.5 Crr_ref``:
-      cold tyres (and, in a season's logs, winter tyres and wet roads) roll harder. ``k`` (1/K) is
-      fitted by :func:`evenergy.realworld.calibration.calibrate`; 0 keeps the vehicle file's value.
-    """
-
-    crr_temp_coeff_per_k: float = 0.0
-    air_density_from_temp: bool = True
-
-    def rho(self, spec, temp_c):
-        if not self.air_density_from_temp:
-            return spec.air_density_kg_m3 + 0.0 * np.asarray(temp_c, float)
-        return spec.air_density_kg_m3 * (T_REF_C + 273.15) / (np.asarray(temp_c, float) + 273.15)
-
-    def crr(self, spec, temp_c):
-        f = 1.0 + self.crr_temp_coeff_per_k * (T_REF_C - np.asarray(temp_c, float))
-        return spec.crr * np.maximum(f, 0.5)
-
-    @classmethod
-    def for_vehicle(cls, vehicle) -> TemperatureModel:
-        """The model stored beside a calibrated vehicle file (``<file>.calibration.json``), else the default."""
-        import json
-
-        src = getattr(vehicle, "source_file", None) if not isinstance(vehicle, (str, Path)) else str(vehicle)
-        if src:
-            side = Path(str(src) + ".calibration.json")
-            if side.is_file():
-                try:
-                    d = json.loads(read_text_bounded(side, what="calibration sidecar")).get("temperature_model", {})
-                except (OSError, ValueError):
-                    raise LogFormatError(
-                        f"{side}: expected the JSON record of a calibration, found unreadable text"
-                    ) from None
-                return cls(float(d.get("crr_temp_coeff_per_k", 0.0)), bool(d.get("air_density_from_temp", True)))
-        return cls()
 
 
 def trip_conditions(trip: TripData, spec, temperature: TemperatureModel | None = None) -> Any:

@@ -1,0 +1,86 @@
+"""How a vehicle's road load follows the ambient temperature: the air density by the ideal-gas law and
+the rolling resistance's temperature coefficient of its calibration record.
+
+``calibrate`` fits the coefficient and writes it beside the calibrated file (``<file>.calibration.json``,
+key ``temperature_model``); ``validate`` and the predictions (trip, range, segments) read it from there.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from evenergy._util.io import read_text_bounded
+from evenergy._util.typing import ArrayLike
+from evenergy.errors import LogFormatError
+
+#: Reference temperature (C) of the vehicle file's air density and rolling resistance.
+T_REF_C = 20.0
+#: Largest temperature coefficient of the rolling resistance a calibration record may hold [1/K]
+#: (calibrate fits it within 0..0.06; ISO 28580's for passenger-car tyres is 0.008).
+MAX_CRR_TEMP_COEFF_PER_K = 0.1
+
+
+@dataclass(frozen=True)
+class TemperatureModel:
+    """How the road load follows the ambient temperature of a trip.
+
+    * air density by the ideal-gas law at constant pressure, ``rho(T) = rho_ref (T_ref + 273.15) /
+      (T + 273.15)`` with ``rho_ref`` the vehicle file's ``air_density_kg_m3`` at ``T_REF_C``;
+    * rolling resistance ``Crr(T) = Crr_ref (1 + k (T_REF_C - T))``, clipped to ``>= 0.5 Crr_ref``:
+      cold tyres (and, in a season's logs, winter tyres and wet roads) roll harder. ``k`` (1/K) is
+      fitted by :func:`evenergy.realworld.calibration.calibrate`; 0 keeps the vehicle file's value.
+    """
+
+    crr_temp_coeff_per_k: float = 0.0
+    air_density_from_temp: bool = True
+
+    def rho(self, spec: Any, temp_c: ArrayLike) -> Any:
+        """Air density (kg/m^3) at ``temp_c`` (C) of ``spec`` (a :class:`~evenergy.vehicle.spec.VehicleSpec`)."""
+        if not self.air_density_from_temp:
+            return spec.air_density_kg_m3 + 0.0 * np.asarray(temp_c, float)
+        return spec.air_density_kg_m3 * (T_REF_C + 273.15) / (np.asarray(temp_c, float) + 273.15)
+
+    def crr(self, spec: Any, temp_c: ArrayLike) -> Any:
+        """Rolling-resistance coefficient at ``temp_c`` (C) of ``spec``."""
+        f = 1.0 + self.crr_temp_coeff_per_k * (T_REF_C - np.asarray(temp_c, float))
+        return spec.crr * np.maximum(f, 0.5)
+
+    @classmethod
+    def for_vehicle(cls, vehicle: Any) -> TemperatureModel:
+        """The model stored beside a calibrated vehicle file (``<file>.calibration.json``), else the default."""
+
+        src = getattr(vehicle, "source_file", None) if not isinstance(vehicle, (str, Path)) else str(vehicle)
+        if src:
+            side = Path(str(src) + ".calibration.json")
+            if side.is_file():
+                try:
+                    record = json.loads(read_text_bounded(side, what="calibration sidecar"))
+                except (OSError, ValueError):
+                    raise LogFormatError(
+                        f"{side}: expected the JSON record of a calibration, found unreadable text"
+                    ) from None
+                d = record.get("temperature_model", {}) if isinstance(record, dict) else None
+                if not isinstance(d, dict):
+                    raise LogFormatError(f"{side}, key 'temperature_model': expected a JSON object")
+                k = d.get("crr_temp_coeff_per_k", 0.0)
+                if isinstance(k, bool) or not isinstance(k, (int, float)) or not (0.0 <= k <= MAX_CRR_TEMP_COEFF_PER_K):
+                    raise LogFormatError(
+                        f"{side}, key 'temperature_model.crr_temp_coeff_per_k': expected a number in "
+                        f"0..{MAX_CRR_TEMP_COEFF_PER_K:g} per K, found {k!r}"
+                    )
+                rho_flag = d.get("air_density_from_temp", True)
+                if not isinstance(rho_flag, bool):
+                    raise LogFormatError(
+                        f"{side}, key 'temperature_model.air_density_from_temp': expected true or false, "
+                        f"found {rho_flag!r}"
+                    )
+                return cls(float(k), rho_flag)
+        return cls()
+
+
+__all__ = ["MAX_CRR_TEMP_COEFF_PER_K", "T_REF_C", "TemperatureModel"]
