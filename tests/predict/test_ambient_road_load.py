@@ -152,3 +152,13 @@ def test_the_kernels_reference_temperature_is_the_road_loads():
     from evenergy.vehicle import temperature as conditions
 
     assert segment_layout.T_REF_C == conditions.T_REF_C
+
+
+def test_the_record_named_after_the_stem_is_read_as_the_interval_is(tmp_path):
+    path, spec = _calibrated(tmp_path, 0.03)
+    (tmp_path / "car.toml.calibration.json").rename(tmp_path / "car.calibration.json")
+    d_wheel = spec.mass_kg * G * spec.crr * 0.03 * 20.0 * V_MPS * DURATION_S
+    d_batt = _energy_j(path, 0.0) - _energy_j(path, 20.0)
+    assert 0.80 < d_wheel / d_batt < 0.97
+    s = predict_trip(path, "udds", temp_c=0.0).summary
+    assert s["interval_source"].startswith("calibration")

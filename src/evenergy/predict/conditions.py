@@ -24,7 +24,7 @@ import numpy as np
 from evenergy import bounds as B
 from evenergy._util.io import read_text_bounded
 from evenergy.errors import ModelFileError, SimulationError
-from evenergy.vehicle.temperature import TemperatureModel
+from evenergy.vehicle.temperature import CALIBRATION_SUFFIX, TemperatureModel, calibration_path
 
 # ------------------------------------------------------------------------------------------------
 # road surfaces
@@ -92,21 +92,6 @@ def ambient_road_load(spec, temp_c: float, crr: float | None):
 
 DEFAULT_SIGMA_PCT = 6.0
 """Standard deviation of the trip-energy error of an uncalibrated vehicle, % (see the module doc)."""
-CALIBRATION_SUFFIX = ".calibration.json"
-
-
-def calibration_path(spec) -> Path | None:
-    """The calibration file of a vehicle loaded from a TOML file, beside it: ``NAME.toml.calibration.json``
-    (as :func:`evenergy.realworld.calibration.write_calibration` writes it) or ``NAME.calibration.json``."""
-    src = getattr(spec, "source_file", None)
-    if not src:
-        return None
-    p = Path(src)
-    for cand in (p.with_name(p.name + CALIBRATION_SUFFIX), p.with_name(p.stem + CALIBRATION_SUFFIX)):
-        if cand.is_file():
-            return cand
-    return None
-
 
 MAX_RESIDUAL_PCT = 1000.0
 """Largest trip-energy residual a calibration record may hold [%]: a trip that used eleven times the

@@ -18,6 +18,23 @@ from evenergy._util.io import read_text_bounded
 from evenergy._util.typing import ArrayLike
 from evenergy.errors import LogFormatError
 
+CALIBRATION_SUFFIX = ".calibration.json"
+
+
+def calibration_path(spec: Any) -> Path | None:
+    """The calibration file of a vehicle loaded from a TOML file, beside it: ``NAME.toml.calibration.json``
+    (as :func:`evenergy.realworld.calibration.write_calibration` writes it) or ``NAME.calibration.json``.
+    ``spec``: a vehicle (its ``source_file``) or the vehicle file's path."""
+    src = str(spec) if isinstance(spec, (str, Path)) else getattr(spec, "source_file", None)
+    if not src:
+        return None
+    p = Path(src)
+    for cand in (p.with_name(p.name + CALIBRATION_SUFFIX), p.with_name(p.stem + CALIBRATION_SUFFIX)):
+        if cand.is_file():
+            return cand
+    return None
+
+
 #: Reference temperature (C) of the vehicle file's air density and rolling resistance.
 T_REF_C = 20.0
 #: Largest temperature coefficient of the rolling resistance a calibration record may hold [1/K]
@@ -52,35 +69,30 @@ class TemperatureModel:
 
     @classmethod
     def for_vehicle(cls, vehicle: Any) -> TemperatureModel:
-        """The model stored beside a calibrated vehicle file (``<file>.calibration.json``), else the default."""
-
-        src = getattr(vehicle, "source_file", None) if not isinstance(vehicle, (str, Path)) else str(vehicle)
-        if src:
-            side = Path(str(src) + ".calibration.json")
-            if side.is_file():
-                try:
-                    record = json.loads(read_text_bounded(side, what="calibration sidecar"))
-                except (OSError, ValueError):
-                    raise LogFormatError(
-                        f"{side}: expected the JSON record of a calibration, found unreadable text"
-                    ) from None
-                d = record.get("temperature_model", {}) if isinstance(record, dict) else None
-                if not isinstance(d, dict):
-                    raise LogFormatError(f"{side}, key 'temperature_model': expected a JSON object")
-                k = d.get("crr_temp_coeff_per_k", 0.0)
-                if isinstance(k, bool) or not isinstance(k, (int, float)) or not (0.0 <= k <= MAX_CRR_TEMP_COEFF_PER_K):
-                    raise LogFormatError(
-                        f"{side}, key 'temperature_model.crr_temp_coeff_per_k': expected a number in "
-                        f"0..{MAX_CRR_TEMP_COEFF_PER_K:g} per K, found {k!r}"
-                    )
-                rho_flag = d.get("air_density_from_temp", True)
-                if not isinstance(rho_flag, bool):
-                    raise LogFormatError(
-                        f"{side}, key 'temperature_model.air_density_from_temp': expected true or false, "
-                        f"found {rho_flag!r}"
-                    )
-                return cls(float(k), rho_flag)
-        return cls()
+        """The model stored beside a calibrated vehicle file (``<file>.calibration.json`` or
+        ``<stem>.calibration.json``), else the default."""
+        side = calibration_path(vehicle)
+        if side is None:
+            return cls()
+        try:
+            record = json.loads(read_text_bounded(side, what="calibration sidecar"))
+        except (OSError, ValueError):
+            raise LogFormatError(f"{side}: expected the JSON record of a calibration, found unreadable text") from None
+        d = record.get("temperature_model", {}) if isinstance(record, dict) else None
+        if not isinstance(d, dict):
+            raise LogFormatError(f"{side}, key 'temperature_model': expected a JSON object")
+        k = d.get("crr_temp_coeff_per_k", 0.0)
+        if isinstance(k, bool) or not isinstance(k, (int, float)) or not (0.0 <= k <= MAX_CRR_TEMP_COEFF_PER_K):
+            raise LogFormatError(
+                f"{side}, key 'temperature_model.crr_temp_coeff_per_k': expected a number in "
+                f"0..{MAX_CRR_TEMP_COEFF_PER_K:g} per K, found {k!r}"
+            )
+        rho_flag = d.get("air_density_from_temp", True)
+        if not isinstance(rho_flag, bool):
+            raise LogFormatError(
+                f"{side}, key 'temperature_model.air_density_from_temp': expected true or false, found {rho_flag!r}"
+            )
+        return cls(float(k), rho_flag)
 
 
-__all__ = ["MAX_CRR_TEMP_COEFF_PER_K", "T_REF_C", "TemperatureModel"]
+__all__ = ["CALIBRATION_SUFFIX", "MAX_CRR_TEMP_COEFF_PER_K", "T_REF_C", "TemperatureModel", "calibration_path"]
