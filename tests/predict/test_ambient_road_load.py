@@ -162,3 +162,13 @@ def test_the_record_named_after_the_stem_is_read_as_the_interval_is(tmp_path):
     assert 0.80 < d_wheel / d_batt < 0.97
     s = predict_trip(path, "udds", temp_c=0.0).summary
     assert s["interval_source"].startswith("calibration")
+
+
+def test_the_coldest_accepted_temperature_is_predicted_with_the_densest_air_a_file_may_hold():
+    # -60 C: the ideal gas gives 1.65 kg/m^3 from 1.2 at 20 C, above the vehicle file's 1.6 (validate clips
+    # the same way); before, the prediction failed on the file's bound
+    from evenergy.vehicle.temperature import AIR_DENSITY_BOUNDS_KG_M3, TemperatureModel
+
+    spec = load_vehicle(I3)
+    assert TemperatureModel().vehicle_at(spec, -60.0).air_density_kg_m3 == AIR_DENSITY_BOUNDS_KG_M3[1]
+    assert predict_trip(I3, "udds", temp_c=-60.0).summary["energy_kwh"] > 0.0

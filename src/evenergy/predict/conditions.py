@@ -77,14 +77,7 @@ def ambient_road_load(spec, temp_c: float, crr: float | None):
     given (a ``surface``) is kept. Returns ``(spec, crr)``; the spec keeps its ``source_file``.
     """
     tm = TemperatureModel.for_vehicle(spec)
-    out = spec
-    if tm.air_density_from_temp:
-        rho = float(tm.rho(spec, float(temp_c)))
-        if rho != spec.air_density_kg_m3:
-            out = spec.replace(rescale_pack=False, air_density_kg_m3=rho, source_file=spec.source_file)
-    if crr is None and tm.crr_temp_coeff_per_k != 0.0:
-        crr = float(np.clip(tm.crr(spec, float(temp_c)), 0.0, 0.2))
-    return out, crr
+    return tm.vehicle_at(spec, temp_c), tm.crr_at(spec, temp_c, crr)
 
 
 # ------------------------------------------------------------------------------------------------

@@ -615,9 +615,7 @@ def trip_conditions(trip: TripData, spec, temperature: TemperatureModel | None =
         lo, hi = spec.battery_soc_min, spec.battery_soc_max
         soc0 = float(np.clip((trip.soc_cell0 - lo) / (hi - lo), 0.0, 1.0))
     has_aux = trip.p_aux_w is not None
-    crr = None
-    if temperature is not None and temperature.crr_temp_coeff_per_k != 0.0:
-        crr = float(np.clip(temperature.crr(spec, temp), 0.0, 0.2))
+    crr = temperature.crr_at(spec, temp) if temperature is not None else None
     return Conditions(
         temp_c=temp,
         battery_temp_c=tb,
@@ -630,9 +628,7 @@ def trip_conditions(trip: TripData, spec, temperature: TemperatureModel | None =
 
 def trip_vehicle(trip: TripData, spec, temperature: TemperatureModel | None = None):
     """The vehicle for one trip: the file's, with the air density at the trip's ambient temperature."""
-    if temperature is None or not temperature.air_density_from_temp:
-        return spec
     amb = trip.mean_of("ambient_temp_c")
-    if amb is None:
+    if temperature is None or amb is None:
         return spec
-    return spec.replace(rescale_pack=False, air_density_kg_m3=float(np.clip(temperature.rho(spec, amb), 0.51, 1.6)))
+    return temperature.vehicle_at(spec, amb)

@@ -40,6 +40,9 @@ T_REF_C = 20.0
 #: Largest temperature coefficient of the rolling resistance a calibration record may hold [1/K]
 #: (calibrate fits it within 0..0.06; ISO 28580's for passenger-car tyres is 0.008).
 MAX_CRR_TEMP_COEFF_PER_K = 0.1
+#: Air densities a vehicle file may hold [kg/m^3] (:class:`~evenergy.vehicle.spec.VehicleSpec`'s bounds,
+#: inside them): the density at a trip's temperature is clipped to them.
+AIR_DENSITY_BOUNDS_KG_M3 = (0.51, 1.6)
 
 
 @dataclass(frozen=True)
@@ -66,6 +69,25 @@ class TemperatureModel:
         """Rolling-resistance coefficient at ``temp_c`` (C) of ``spec``."""
         f = 1.0 + self.crr_temp_coeff_per_k * (T_REF_C - np.asarray(temp_c, float))
         return spec.crr * np.maximum(f, 0.5)
+
+    def vehicle_at(self, spec: Any, temp_c: float) -> Any:
+        """``spec`` with the air density at ``temp_c`` (C), within the vehicle file's bounds on it
+        (:data:`AIR_DENSITY_BOUNDS_KG_M3`: only below about -53 C does the ideal gas leave them); ``spec``
+        itself where the density does not change. Keeps its ``source_file``."""
+        if not self.air_density_from_temp:
+            return spec
+        rho = float(np.clip(self.rho(spec, float(temp_c)), *AIR_DENSITY_BOUNDS_KG_M3))
+        if rho == spec.air_density_kg_m3:
+            return spec
+        return spec.replace(rescale_pack=False, air_density_kg_m3=rho, source_file=spec.source_file)
+
+    def crr_at(self, spec: Any, temp_c: float, crr: float | None = None) -> float | None:
+        """The rolling-resistance coefficient at ``temp_c`` for the engine's ``Conditions.crr``: ``crr``
+        where one is given (a surface), else the file's value at ``temp_c`` where the coefficient is not
+        0, else None (the file's value)."""
+        if crr is not None or self.crr_temp_coeff_per_k == 0.0:
+            return crr
+        return float(np.clip(self.crr(spec, float(temp_c)), 0.0, 0.2))
 
     @classmethod
     def for_vehicle(cls, vehicle: Any) -> TemperatureModel:
@@ -95,4 +117,11 @@ class TemperatureModel:
         return cls(float(k), rho_flag)
 
 
-__all__ = ["CALIBRATION_SUFFIX", "MAX_CRR_TEMP_COEFF_PER_K", "T_REF_C", "TemperatureModel", "calibration_path"]
+__all__ = [
+    "AIR_DENSITY_BOUNDS_KG_M3",
+    "CALIBRATION_SUFFIX",
+    "MAX_CRR_TEMP_COEFF_PER_K",
+    "T_REF_C",
+    "TemperatureModel",
+    "calibration_path",
+]
