@@ -474,11 +474,15 @@ def fit_hvac_from_battery(trips: Sequence[TripData], base) -> tuple[dict[str, fl
     T = np.array([p["ambient_c"] for p in pts])
     P = np.array([p["p_standstill_w"] for p in pts])
     w = np.sqrt(np.array([p["standstill_s"] for p in pts]))
+
+    def sides(lo, hi):
+        """The points below and above the band, and every point's distance below and above it."""
+        return T[T < lo], T[T > hi], np.maximum(lo - T, 0.0), np.maximum(T - hi, 0.0)
+
     lo, hi = base.hvac_comfort_low_c, base.hvac_comfort_high_c
-    cold, warm = T[T < lo], T[T > hi]
     # a term enters the fit where the points reach its side of the band and the design stays of full
     # rank with it (the heating first: the larger term); otherwise it keeps its prior
-    h_col, c_col = np.maximum(lo - T, 0.0), np.maximum(T - hi, 0.0)
+    cold, warm, h_col, c_col = sides(lo, hi)
     cols = [np.ones_like(T)]
     fit_h = fit_c = False
     for which, col, side in (("h", h_col, cold), ("c", c_col, warm)):
@@ -497,8 +501,7 @@ def fit_hvac_from_battery(trips: Sequence[TripData], base) -> tuple[dict[str, fl
         lo, hi = band["comfort_band_c"]
         report["comfort_band_c"] = [lo, hi]
         report["comfort_band_fit"] = band
-        cold, warm = T[T < lo], T[T > hi]
-        h_col, c_col = np.maximum(lo - T, 0.0), np.maximum(T - hi, 0.0)
+        cold, warm, h_col, c_col = sides(lo, hi)
 
     def model(q, T=T):
         p0, kh, kc = q
@@ -614,23 +617,25 @@ def select_comfort_band(
     :data:`COMFORT_MIN_GAIN` lower. Returns ``{"comfort_band_c", "prior_band_c", "loo_rms_w",
     "prior_loo_rms_w"}`` (errors weighted as the fit's points) or None.
     """
+    from evenergy.physics import auxiliary
+
     if not (fit_h or fit_c):
         return None
     lo0, hi0 = base.hvac_comfort_low_c, base.hvac_comfort_high_c
-
+    fitted = (fit_h, fit_c)
     caps = (base.hvac_max_heating_w, base.hvac_max_cooling_w)
+    caps_fitted = [cap for f, cap in zip(fitted, caps, strict=True) if f]
+    # an unidentified slope keeps the vehicle's value
+    k_fixed = (0.0 if fit_h else base.hvac_heating_w_per_k, 0.0 if fit_c else base.hvac_cooling_w_per_k)
+    if T.size <= len(caps_fitted) + 1:
+        return None
 
     def score(lo: float, hi: float) -> float:
+        y = P - auxiliary.hvac_power(T, lo, hi, *k_fixed, *caps)
         # the heater and the A/C saturate at their largest power: a fitted branch's distances are clipped
         # where its slope puts the power at the cap
         dists = (np.maximum(lo - T, 0.0), np.maximum(T - hi, 0.0))
-        priors = (base.hvac_heating_w_per_k, base.hvac_cooling_w_per_k)
-        fitted = (fit_h, fit_c)
-        y = P - sum(np.minimum(k * d, cap) for f, d, k, cap in zip(fitted, dists, priors, caps, strict=True) if not f)
         cols = [d for f, d in zip(fitted, dists, strict=True) if f]
-        if T.size <= len(cols) + 1:
-            return float("inf")
-        caps_fitted = [cap for f, cap in zip(fitted, caps, strict=True) if f]
         clipped = cols
         for _ in range(5):  # fixed point of the slopes and the clipped distances
             X = np.column_stack([np.ones_like(T), *clipped])
