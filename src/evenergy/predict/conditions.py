@@ -66,7 +66,7 @@ def resolve_crr(spec, surface: str | float | None = None) -> float | None:
     return val
 
 
-def ambient_road_load(spec, temp_c: float, crr: float | None):
+def ambient_road_load(spec, temp_c: float, crr: float | None, where: str = "trip"):
     """The vehicle and rolling resistance of a prediction at ambient ``temp_c``, as validated.
 
     ``calibrate`` and ``validate`` let the road load follow each trip's ambient temperature
@@ -74,8 +74,10 @@ def ambient_road_load(spec, temp_c: float, crr: float | None):
     vehicle file's value at 20 C (11.4 % denser at -10 C), and, for a calibrated vehicle whose record
     holds one, the rolling resistance's temperature coefficient. A prediction at ``temp_c`` does the
     same, so that a calibrated car is predicted with the model its held-out trips scored. ``crr``
-    given (a ``surface``) is kept. Returns ``(spec, crr)``; the spec keeps its ``source_file``.
+    given (a ``surface``) is kept. ``temp_c`` is checked against its bounds first (``where`` names the
+    call in the error). Returns ``(spec, crr)``; the spec keeps its ``source_file``.
     """
+    B.check("temp_c", temp_c, where=where)
     tm = TemperatureModel.for_vehicle(spec)
     return tm.vehicle_at(spec, temp_c), tm.crr_at(spec, temp_c, crr)
 

@@ -12,7 +12,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from evenergy import bounds as B
 from evenergy.errors import SimulationError
 from evenergy.predict.conditions import (
     _check_soc,
@@ -188,8 +187,7 @@ def predict_range(
     if soc0 <= reserve:
         raise SimulationError(f"range: the SOC {soc0 * 100:g} % is not above the reserve {reserve * 100:g} %")
     interval = energy_interval(spec, confidence, calibration)
-    B.check("temp_c", temp_c, where="range")
-    spec, crr = ambient_road_load(spec, temp_c, resolve_crr(spec, surface))
+    spec, crr = ambient_road_load(spec, temp_c, resolve_crr(spec, surface), where="range")
     cond = Conditions(payload_kg=payload_kg, wind_mps=wind_mps, temp_c=temp_c, soc0=soc0, crr=crr, hvac=hvac).validate()
     if speed_kmh is not None:
         if not (0 < speed_kmh <= spec.max_speed_kmh):

@@ -60,7 +60,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from evenergy import bounds as B
 from evenergy.predict.conditions import (
     _check_soc,
     ambient_road_load,
@@ -198,7 +197,6 @@ def predict_trip(
     crr = resolve_crr(spec, surface)
     hw, runs = wind_runs(tp, wind_mps, wind_speed_mps, wind_from_deg)
     interval = energy_interval(spec, confidence, calibration)
-    B.check("temp_c", temp_c, where="trip")
     spec, crr = ambient_road_load(spec, temp_c, crr)
     tr = tp.trace
     notes: list[str] = list(tp.warnings)
