@@ -408,6 +408,115 @@ def test_multi_trip_parquet_is_read_by_its_trip_column(tmp_path):
         load_trips([tmp_path / "bad.parquet"])
 
 
+def test_charging_mid_log_keeps_both_drives_with_their_own_start():
+    # the two drives of a dated log cut at a charging stop are not repeats of each other: each starts at
+    # its own first sample (before, both carried the log's start and the second was left out as a repeat)
+    t = np.arange(0.0, 1800.0, 1.0)
+    v = np.where((t < 600) | (t >= 1200), 15.0, 0.0)
+    p = np.where(v > 0, 12_000.0, -50_000.0)
+    kept, excluded = drives([_log("dated", t, v, p, "2024-03-02T06:47:09")])
+    assert [d.attrs["trip"] for d in kept] == ["dated/drive1", "dated/drive2"]
+    assert list(excluded) == ["dated@600s"]
+    second = kept[1]
+    assert second["time_s"].iloc[0] == 0.0
+    assert pd.Timestamp(second.attrs["start_datetime"]) == pd.Timestamp("2024-03-02T06:47:09") + pd.Timedelta(
+        seconds=1200
+    )
+
+
+def _gap_log(gap_s, start=None):
+    # 15 minutes at 15 m/s and 12 kW, a pause of the logger, 15 more minutes at 20 m/s and 18 kW
+    t1 = np.arange(0.0, 900.0, 1.0)
+    t = np.concatenate([t1, t1 + 899.0 + gap_s])
+    v = np.concatenate([np.full(900, 15.0), np.full(900, 20.0)])
+    p = np.concatenate([np.full(900, 12_000.0), np.full(900, 18_000.0)])
+    return _log("paused", t, v, p, start)
+
+
+def test_gap_in_the_log_cuts_it_into_drives():
+    kept, excluded = drives([_gap_log(1200.0, "2024-03-02T06:47:09")])
+    assert [d.attrs["trip"] for d in kept] == ["paused/drive1", "paused/drive2"]
+    assert [len(d) for d in kept] == [900, 900]
+    assert "no sample for 20 min" in excluded["paused@899s"]
+    assert "no sample for 3.0 days" in drives([_gap_log(3 * 86400.0)])[1]["paused@899s"]
+    # each drive's energy is its own samples' (the 20 minutes without a sample count for nothing)
+    e = [np.trapezoid(d["p_batt_w"], d["time_s"]) / J_PER_KWH for d in kept]
+    assert e == pytest.approx([12.0 * 899 / 3600, 18.0 * 899 / 3600], rel=1e-12)
+    assert pd.Timestamp(kept[1].attrs["start_datetime"]) == pd.Timestamp("2024-03-02T06:47:09") + pd.Timedelta(
+        seconds=899 + 1200
+    )
+    # a step the readers interpolate (10 s at 1 Hz) is no gap
+    assert [d.attrs["trip"] for d in drives([_gap_log(9.0)])[0]] == ["paused"]
+
+
+def test_gap_leaves_a_piece_too_short_to_be_a_drive_noted():
+    df = _gap_log(600.0)
+    df = pd.concat(
+        [
+            df,
+            pd.DataFrame(
+                {
+                    "time_s": [df["time_s"].iloc[-1] + 700.0, df["time_s"].iloc[-1] + 702.0],
+                    "speed_mps": [1.0, 1.0],
+                    "p_batt_w": [500.0, 500.0],
+                }
+            ),
+        ],
+        ignore_index=True,
+    )
+    df.attrs = {"trip": "paused", "source_file": "paused.csv"}
+    kept, excluded = drives([df])
+    assert len(kept) == 2
+    assert any("less than 100 m" in why for why in excluded.values())
+
+
+def test_validate_of_a_paused_log_scores_each_drive_and_says_what_it_left_out():
+    from evenergy.realworld.validation import validate
+
+    res = validate([_gap_log(1200.0)], "bmw-i3-60ah")
+    assert [t["trip"] for t in res.trips] == ["paused/drive1", "paused/drive2"]
+    # measured energy of each drive: its own samples on the 1 s bins, not 20 minutes of interpolation
+    assert [t["energy_measured_kwh"] for t in res.trips] == pytest.approx(
+        [12.0 * 899 / 3600, 18.0 * 899 / 3600], rel=1e-3
+    )
+    d = res.to_dict()
+    assert "no sample for 20 min" in d["left_out"]["paused@899s"]
+    assert "left out paused@899s: no sample for 20 min" in res.table()
+
+
+def test_current_sign_check_does_not_read_across_a_gap():
+    from evenergy.realworld.logs._common import check_current_sign_energy
+
+    # regenerating before a three-day pause, driving after: the step across the pause is no energy
+    t = np.concatenate([np.arange(0.0, 60.0), 3 * 86400.0 + np.arange(0.0, 600.0)])
+    v = np.full(t.size, 10.0)
+    p = np.concatenate([np.full(60, -20_000.0), np.full(600, 10_000.0)])
+    check_current_sign_energy(t, v, p, "paused.csv", "discharge-positive")  # no error
+    with pytest.raises(LogFormatError, match="--current-sign"):
+        check_current_sign_energy(t, v, -p, "paused.csv", "discharge-positive")
+
+
+def test_log_without_battery_power_is_an_error():
+    t = np.arange(0.0, 600.0, 1.0)
+    with pytest.raises(LogFormatError, match="0 W in every sample"):
+        check_log(_log("dead", t, np.full(t.size, 15.0), np.zeros(t.size)))
+
+
+def test_import_lists_a_gap_as_its_own_row(tmp_path):
+    from evenergy.realworld.logs import import_logs
+
+    src = tmp_path / "paused.csv"
+    g = _gap_log(1200.0)
+    pd.DataFrame(
+        {"time_s": g["time_s"], "speed_mps": g["speed_mps"], "voltage_v": 400.0, "current_a": g["p_batt_w"] / 400.0}
+    ).to_csv(src, index=False)
+    rows = import_logs([src], tmp_path / "out.parquet")
+    assert [r.get("kind", "drive") for r in rows] == ["drive", "drive", "gap"]
+    assert rows[2]["duration_s"] == pytest.approx(1200.0)
+    table = pd.read_parquet(tmp_path / "out.parquet")
+    assert sorted(table["trip"].unique()) == ["paused/drive1", "paused/drive2"]
+
+
 # ---------------------------------------------------------------------------------------------
 # warnings widen the prediction interval
 

@@ -28,7 +28,10 @@ def _trips(items):
     for k, (name, temp) in enumerate(items):
         c = get_cycle(name)
         t, v = np.asarray(c.time_s, float), np.asarray(c.speed_mps, float)
-        df = pd.DataFrame({"time_s": t, "speed_mps": v, "p_batt_w": 0.0, "ambient_temp_c": temp, "batt_temp_c": temp})
+        # a placeholder power (replaced by _measured): positive, so that every bin's mode comes from the speed
+        df = pd.DataFrame(
+            {"time_s": t, "speed_mps": v, "p_batt_w": 1000.0, "ambient_temp_c": temp, "batt_temp_c": temp}
+        )
         df.attrs = {"trip": f"{name}{k}", "source_file": f"{name}.csv"}
         out.append(prepare_trip(df, spec, lag_s=0.0))
     return spec, out

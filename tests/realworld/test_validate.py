@@ -181,7 +181,8 @@ def tum_some():
 def test_tum_preset_validation_json_and_report(tum_some, tmp_path):
     res = validate(tum_some, "bmw-i3-60ah")
     d = res.to_dict()
-    assert list(d) == ["overall", "trips"]
+    assert list(d) == ["overall", "trips", "left_out"]
+    assert d["left_out"] == {}  # two whole drives: nothing left out
     assert list(d["overall"]) == ["r2", "rmse_w", "r2_traction", "trip_energy_mape_pct", "n_trips"]
     assert list(d["trips"][0]) == [
         "trip",

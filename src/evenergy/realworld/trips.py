@@ -39,6 +39,7 @@ from evenergy.realworld.logs.sessions import (
     charging_runs,
     duplicate_trips,
     repeat_reason,
+    session_note,
     split_charging,
     trip_name,
 )
@@ -188,6 +189,11 @@ def check_log(df: pd.DataFrame) -> None:
     if np.trapezoid(v, t) < 100.0:
         raise LogFormatError(f"{where}: expected a trip that moves at least 100 m, found {np.trapezoid(v, t):.0f} m")
     pe = np.nan_to_num(p)
+    if not np.any(np.abs(pe) > 1.0):
+        raise LogFormatError(
+            f"{where}: expected a battery power signal, found 0 W in every sample while the car moves "
+            f"{np.trapezoid(v, t):.0f} m (is the voltage or the current column all zero?)"
+        )
     e_out = float(np.trapezoid(np.maximum(pe, 0.0), t))
     e_in = float(np.trapezoid(np.maximum(-pe, 0.0), t))
     if e_in > e_out:
@@ -245,15 +251,14 @@ def load_trips(logs) -> list[pd.DataFrame]:
 
 
 def drives(frames: list[pd.DataFrame]) -> tuple[list[pd.DataFrame], dict[str, str]]:
-    """The drives of ``frames``: charging sessions cut out (:func:`split_charging`) and repeated drives
+    """The drives of ``frames``: charging sessions and gaps cut out (:func:`split_charging`) and repeated drives
     left out (:func:`duplicate_trips`); returns the drives and ``{name: why}`` for what was left out."""
     out, excluded = [], {}
     for df in frames:
         parts, sessions = split_charging(df)
         for ss in sessions:
-            excluded[f"{ss['trip']}@{ss['start_s']:.0f}s"] = (
-                f"charging session of {ss['duration_s'] / 60:.0f} min ({ss['energy_kwh']:+.2f} kWh), not a trip"
-            )
+            key, why = session_note(ss)
+            excluded[key] = why
         out.extend(parts)
     dup = duplicate_trips(out)
     for name, kept in dup.items():

@@ -153,6 +153,8 @@ def power_metrics(measured_w, predicted_w, dt_s, mode=None) -> dict[str, float]:
 # ---------------------------------------------------------------------------------------------
 # validation
 
+#: How the notes of a validation name what the logs held besides the drives.
+LEFT_OUT = "left out "
 TRIP_KEYS = ("trip", "r2", "rmse_w", "energy_measured_kwh", "energy_predicted_kwh", "energy_error_pct")
 OVERALL_KEYS = ("r2", "rmse_w", "r2_traction", "trip_energy_mape_pct", "n_trips")
 
@@ -169,11 +171,24 @@ class ValidationResult:
     notes: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON form: ``{"overall": {...}, "trips": [{...}, ...]}`` (keys as documented)."""
+        """The JSON form: ``{"overall": {...}, "trips": [{...}, ...], "left_out": {...}}`` (keys as
+        documented; ``left_out`` names what the logs held besides the drives: charging sessions, gaps,
+        repeated drives, each with the reason)."""
         return {
             "overall": {k: json_safe(self.overall.get(k)) for k in OVERALL_KEYS},
             "trips": [{k: json_safe(t.get(k)) for k in TRIP_KEYS} for t in self.trips],
+            "left_out": dict(self.left_out),
         }
+
+    @property
+    def left_out(self) -> dict[str, str]:
+        """What the logs held besides the drives, ``{what: why}`` (from the notes)."""
+        out = {}
+        for n in self.notes:
+            if n.startswith(LEFT_OUT):
+                what, _, why = n[len(LEFT_OUT) :].partition(": ")
+                out[what] = why
+        return out
 
     @property
     def energy_errors_pct(self) -> np.ndarray:
@@ -195,6 +210,7 @@ class ValidationResult:
             f"R2 traction {o['r2_traction']:.4f}, trip energy MAPE {o['trip_energy_mape_pct']:.2f} %, "
             f"median |error| {o['trip_energy_median_abs_pct']:.2f} %, max |error| {o['trip_energy_max_abs_pct']:.2f} %"
         )
+        lines.extend(f"{LEFT_OUT}{what}: {why}" for what, why in self.left_out.items())
         return "\n".join(lines)
 
 
@@ -326,7 +342,7 @@ def validate(
         rows.append(row)
         frames[trip.name] = ts
     overall = overall_metrics(frames.values(), rows)
-    notes = sorted({n for t in trips for n in t.notes}) + [f"left out {k}: {v}" for k, v in excluded.items()]
+    notes = sorted({n for t in trips for n in t.notes}) + [f"{LEFT_OUT}{k}: {v}" for k, v in excluded.items()]
     return ValidationResult(spec.name, overall, rows, frames, {t.name: t for t in trips}, notes)
 
 
@@ -441,7 +457,11 @@ def _trips_and_vehicle(logs, vehicle, source: str = "auto"):
         if vehicle is None:
             raise FitError("prepared trips: expected a vehicle for the mechanical power, found none")
         return trips, load_vehicle(vehicle)
-    frames = load_trips(logs)
+    from evenergy.realworld.trips import drives
+
+    frames, excluded = drives(load_trips(logs))  # charging sessions and gaps cut out, as in validate
+    if not frames:
+        raise LogFormatError(f"expected at least one drive in the logs, found none ({'; '.join(excluded.values())})")
     if vehicle is None:
         hint = frames[0].attrs.get("vehicle_hint")
         if not hint:

@@ -135,7 +135,7 @@ def check_current_sign_energy(
     Recovered braking energy is a fraction of the traction energy on any trip that starts and ends
     at rest at similar heights (about 10-45 % in the campaigns this package reads); more than 100 %
     means the current is counted with the wrong sign. Charging at rest does not count (only samples
-    above :data:`MOVING_MPS`). Called only when the sign was not given: ``--current-sign`` with the
+    above :data:`MOVING_MPS`), nor a step across a gap in the log (longer than :func:`core_gap_limit_s`). Called only when the sign was not given: ``--current-sign`` with the
     sign of the source confirms an unusual trip (a long descent).
     """
     t = np.asarray(time_s, dtype=float)
@@ -143,7 +143,8 @@ def check_current_sign_energy(
         return
     v = np.nan_to_num(np.asarray(speed_mps, dtype=float))
     p = np.nan_to_num(np.asarray(p_batt_w, dtype=float))
-    moving = (v[1:] > MOVING_MPS) & (v[:-1] > MOVING_MPS)
+    # a step longer than the interpolated gaps is a gap in the log: what the battery did there is unknown
+    moving = (v[1:] > MOVING_MPS) & (v[:-1] > MOVING_MPS) & (np.diff(t) <= core_gap_limit_s(t))
     e = 0.5 * (p[1:] + p[:-1]) * np.diff(t)
     traction = float(np.sum(np.clip(e[moving], 0.0, None)))
     regen = float(np.sum(np.clip(-e[moving], 0.0, None)))

@@ -180,8 +180,9 @@ def import_logs(
 ) -> list[dict]:
     """Read logs into one normalized Parquet table at ``out`` and return the per-trip summaries.
 
-    Charging sessions (:func:`evenergy.realworld.trips.split_charging`) are cut out of the drives and
-    listed as rows of ``kind`` ``"charging"``, not written as trips; a drive that repeats another
+    Charging sessions and gaps without samples (:func:`evenergy.realworld.trips.split_charging`) cut the
+    logs into drives and are listed as rows of ``kind`` ``"charging"`` or ``"gap"`` (a piece between two
+    cuts that moves less than 100 m as ``"short"``), not written as trips; a drive that repeats another
     (:func:`evenergy.realworld.trips.duplicate_trips`) carries ``duplicate_of``.
 
     Each log is read (:func:`read_log`), resampled on ``period_s`` bins where given
@@ -215,20 +216,23 @@ def import_logs(
             rows.append(summary(df))
             frames.append(df.assign(trip=name, source_file=str(p)))
     if not frames:
-        raise LogFormatError(f"expected at least one drive in the logs, found only {len(sessions)} charging session(s)")
+        n_charge = sum(s.get("kind", "charging") == "charging" for s in sessions)
+        raise LogFormatError(
+            f"expected at least one drive in the logs, found only {n_charge} charging session(s)"
+            f" and {len(sessions) - n_charge} gap(s) or piece(s) shorter than 100 m"
+        )
     dup = duplicate_trips([f.drop(columns=["trip", "source_file"]) for f in frames])
     for r in rows:
         if r.get("trip") in dup:
             r["duplicate_of"] = dup[r["trip"]]
     for sess in sessions:
-        rows.append(
-            {
-                "trip": f"{sess['trip']} (charging)",
-                "kind": "charging",
-                "duration_s": sess["duration_s"],
-                "energy_kwh": sess["energy_kwh"],
-            }
-        )
+        kind = sess.get("kind", "charging")
+        row = {"trip": f"{sess['trip']} ({kind})", "kind": kind, "duration_s": sess["duration_s"]}
+        if kind == "charging":
+            row["energy_kwh"] = sess["energy_kwh"]
+        if kind == "short":
+            row["distance_km"] = sess["distance_m"] / 1000.0
+        rows.append(row)
     table = pd.concat(frames, ignore_index=True)
     table["mode"] = table["mode"].astype(str)
     out = Path(out)

@@ -1,8 +1,16 @@
-"""Charging sessions and repeated drives in logs: what a log holds besides the drives to learn from.
+"""Charging sessions, gaps and repeated drives in logs: what a log holds besides the drives to learn from.
 
 A log recorded by an app while the car charges has a stretch at standstill with the battery taking
-energy in; the e-208 collection also holds files cut out of longer ones. Both are found here, on the
-normalized tables the readers return, so that import, calibration and validation leave them out alike.
+energy in; a logger that pauses (the phone app closed, the adapter asleep while the car is parked) leaves
+a stretch with no sample at all; the e-208 collection also holds files cut out of longer ones. All are
+found here, on the normalized tables the readers return, so that import, calibration and validation
+leave them out alike.
+
+A gap is a step between two samples longer than the longest gap that the readers interpolate
+(:func:`evenergy.realworld.logs._common.core_gap_limit_s`: 10 s, or three sampling steps of a slow
+logger). What the car did in it is unknown: read across it, a logger that paused for twenty minutes at
+60 km/h would add 20 km of driving nobody logged, and a parked night would add the 12 V load of every
+hour. The log is cut there into drives, as at a charging session.
 """
 
 from __future__ import annotations
@@ -13,6 +21,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from evenergy.realworld.logs._common import core_gap_limit_s
 from evenergy.units import J_PER_KWH
 
 
@@ -55,35 +64,119 @@ def charging_runs(df: pd.DataFrame) -> list[tuple[int, int]]:
     return runs
 
 
+def gap_starts(df: pd.DataFrame) -> list[int]:
+    """Indices of the samples that follow a gap: a step in ``time_s`` longer than
+    :func:`~evenergy.realworld.logs._common.core_gap_limit_s` of the log (module docstring)."""
+    if "time_s" not in df.columns or len(df) < 2:
+        return []
+    t = df["time_s"].to_numpy(dtype=float)
+    return [int(k) + 1 for k in np.flatnonzero(np.diff(t) > core_gap_limit_s(t))]
+
+
+def _shift_start(start: object, seconds: float) -> str | None:
+    """``start`` (ISO 8601) moved by ``seconds``; None where there is no readable start."""
+    if not start:
+        return None
+    try:
+        ts = pd.Timestamp(str(start))
+    except (ValueError, TypeError):
+        return None
+    return (ts + pd.Timedelta(seconds=float(seconds))).isoformat()
+
+
 def split_charging(df: pd.DataFrame) -> tuple[list[pd.DataFrame], list[dict[str, Any]]]:
-    """A log cut at its charging sessions: the drives (parts that move at least 100 m; named
-    ``<trip>/drive<k>`` when there are several) and one record per session (``trip``, ``start_s``,
-    ``duration_s``, ``energy_kwh`` taken in, negative)."""
+    """A log cut at its charging sessions and at its gaps (module docstring).
+
+    Returns the drives (parts that move at least 100 m; named ``<trip>/drive<k>`` when there are several,
+    each with its own time from 0 s and its ``start_datetime`` moved to its first sample) and one record
+    per cut: ``kind`` ``"charging"`` (with ``trip``, ``start_s``, ``duration_s``, ``energy_kwh`` taken in,
+    negative), ``"gap"`` (``trip``, ``start_s``, ``duration_s`` without a sample) or ``"short"`` (a part
+    between cuts that moves less than 100 m: ``trip``, ``start_s``, ``duration_s``, ``distance_m``)."""
     runs = charging_runs(df)
-    if not runs:
+    gaps = [k for k in gap_starts(df) if not any(i0 < k < i1 for i0, i1 in runs)]
+    if not runs and not gaps:
         return [df], []
     name = trip_name(df)
     t = df["time_s"].to_numpy(dtype=float)
-    p = pd.Series(df["p_batt_w"].to_numpy(dtype=float)).interpolate(limit_direction="both").to_numpy()
-    sessions = []
-    for i0, i1 in runs:
-        e = float(np.trapezoid(p[i0:i1], t[i0:i1]) / J_PER_KWH)
-        sessions.append(
-            {"trip": name, "start_s": float(t[i0]), "duration_s": float(t[i1 - 1] - t[i0]), "energy_kwh": e}
-        )
-    cuts = [0] + [k for r in runs for k in r] + [len(df)]
+    sessions: list[dict[str, Any]] = []
+    if runs:
+        p = pd.Series(df["p_batt_w"].to_numpy(dtype=float)).interpolate(limit_direction="both").to_numpy()
+        for i0, i1 in runs:
+            e = float(np.trapezoid(p[i0:i1], t[i0:i1]) / J_PER_KWH)
+            sessions.append(
+                {
+                    "kind": "charging",
+                    "trip": name,
+                    "start_s": float(t[i0]),
+                    "duration_s": float(t[i1 - 1] - t[i0]),
+                    "energy_kwh": e,
+                }
+            )
+    for k in gaps:
+        sessions.append({"kind": "gap", "trip": name, "start_s": float(t[k - 1]), "duration_s": float(t[k] - t[k - 1])})
+    # the ranges cut out: each charging session, and an empty range where a gap separates two samples
+    cut = sorted([*runs, *((k, k) for k in gaps)])
+    bounds = [0] + [k for r in cut for k in r] + [len(df)]
     parts = []
-    for a, b in zip(cuts[0::2], cuts[1::2]):
+    for a, b in zip(bounds[0::2], bounds[1::2]):
         g = df.iloc[a:b]
-        if len(g) < 3:
+        if len(g) < 1:
             continue
         v = np.nan_to_num(g["speed_mps"].to_numpy(dtype=float))
         tg = g["time_s"].to_numpy(dtype=float)
-        if np.trapezoid(v, tg) >= 100.0:
+        dist = float(np.trapezoid(v, tg)) if len(g) > 1 else 0.0
+        if len(g) >= 3 and dist >= 100.0:
             parts.append(g.reset_index(drop=True))
+        elif gaps:  # a piece left between two cuts (charging alone leaves standing time, not worth a note)
+            sessions.append(
+                {
+                    "kind": "short",
+                    "trip": name,
+                    "start_s": float(tg[0]),
+                    "duration_s": float(tg[-1] - tg[0]),
+                    "distance_m": dist,
+                }
+            )
     for k, g in enumerate(parts, 1):
-        g.attrs = dict(df.attrs, trip=name if len(parts) == 1 else f"{name}/drive{k}")
+        t0 = float(g["time_s"].iloc[0])
+        attrs = dict(df.attrs, trip=name if len(parts) == 1 else f"{name}/drive{k}")
+        if t0 != 0.0:
+            g["time_s"] = g["time_s"] - t0
+            attrs["start_datetime"] = _shift_start(df.attrs.get("start_datetime"), t0)
+            if attrs.get("gaps"):
+                attrs["gaps"] = [
+                    [a - t0, b - t0] for a, b in attrs["gaps"] if b >= t0 and a - t0 <= float(g["time_s"].iloc[-1])
+                ]
+        g.attrs = attrs
     return parts, sessions
+
+
+def _span(seconds: float) -> str:
+    """A duration as a person reads it: seconds, minutes, hours or days."""
+    s = float(seconds)
+    if s < 120.0:
+        return f"{s:.0f} s"
+    if s < 7200.0:
+        return f"{s / 60.0:.0f} min"
+    if s < 172800.0:
+        return f"{s / 3600.0:.1f} h"
+    return f"{s / 86400.0:.1f} days"
+
+
+def session_note(session: dict[str, Any]) -> tuple[str, str]:
+    """``(key, why)`` of a cut of :func:`split_charging`, as the notes of what is left out name it."""
+    kind = session.get("kind", "charging")
+    key = f"{session['trip']}@{session['start_s']:.0f}s"
+    if kind == "gap":
+        return key, f"no sample for {_span(session['duration_s'])} (a gap in the log): cut there into drives"
+    if kind == "short":
+        return key, (
+            f"a piece of {_span(session['duration_s'])} between cuts that moves {session['distance_m']:.0f} m "
+            "(less than 100 m): not a drive"
+        )
+    return key, (
+        f"charging session of {session['duration_s'] / 60:.0f} min ({session['energy_kwh']:+.2f} kWh), not a trip"
+    )
 
 
 def drive_key(df: pd.DataFrame) -> tuple:
@@ -96,7 +189,8 @@ def drive_key(df: pd.DataFrame) -> tuple:
     t0 = None
     if start:
         try:
-            t0 = pd.Timestamp(str(start)).tz_localize(None).timestamp()
+            # the drive's first sample, where its time does not start at 0 s
+            t0 = pd.Timestamp(str(start)).tz_localize(None).timestamp() + (float(t[0]) if t.size else 0.0)
         except (ValueError, TypeError):
             t0 = None
     v = df["speed_mps"].to_numpy(dtype=float) if "speed_mps" in df.columns else np.zeros(0)
@@ -148,8 +242,10 @@ __all__ = [
     "charging_runs",
     "drive_key",
     "duplicate_trips",
+    "gap_starts",
     "repeat_reason",
     "repeated_drives",
+    "session_note",
     "split_charging",
     "trip_name",
 ]
