@@ -517,6 +517,39 @@ def test_import_lists_a_gap_as_its_own_row(tmp_path):
     assert sorted(table["trip"].unique()) == ["paused/drive1", "paused/drive2"]
 
 
+def _cycle_log(spec, cycle, name, speed_factor=1.0):
+    """A log of ``cycle`` with the engine's battery power, its speed column multiplied by ``speed_factor``."""
+    from evenergy.cycles import get_cycle
+
+    c = get_cycle(cycle)
+    t, v = np.asarray(c.time_s, float), np.asarray(c.speed_mps, float)
+    ts = simulate(spec, Trace(name, t, v, np.zeros_like(t)), "backward", Conditions(temp_c=20.0, soc0=0.8)).timeseries
+    p = np.concatenate((ts["p_batt_w"].to_numpy()[1:], [ts["p_batt_w"].to_numpy()[-1]]))
+    df = pd.DataFrame({"time_s": t, "speed_mps": v * speed_factor, "p_batt_w": p, "ambient_temp_c": 20.0})
+    df.attrs = {"trip": name, "source_file": f"{name}.csv"}
+    return df
+
+
+def test_a_trip_logged_with_the_wrong_speed_unit_is_noted_by_validate_and_warned_by_calibrate():
+    from evenergy.realworld.calibration import calibrate
+    from evenergy.realworld.validation import IMPLAUSIBLE_R2, validate
+
+    spec = load_vehicle("bmw-i3-60ah")
+    good = _cycle_log(spec, "udds", "good")
+    # m/s written into a column read as km/h: every speed 3.6 x too small
+    slow = _cycle_log(spec, "udds", "slow", 1.0 / 3.6)
+    res = validate([good, slow], spec, lag_s=0.0)
+    r2 = {t["trip"]: t["r2"] for t in res.trips}
+    notes = {t["trip"]: " ".join(t["notes"]) for t in res.trips}
+    assert r2["good"] > 0.9 and "hardly follows" not in notes["good"]
+    assert r2["slow"] < IMPLAUSIBLE_R2 and "speed unit" in notes["slow"]
+    frames = [_cycle_log(spec, c, f"trip{k + 1}") for k, c in enumerate(("hwfet", "wltc1", "us06", "wltc2", "nedc"))]
+    frames.append(_cycle_log(spec, "udds", "trip6", 1.0 / 3.6))
+    cal = calibrate(frames, spec, split="odd-even", parameters=["rolling_resistance_coefficient"], lag_s=0.0)
+    flagged = [w["parameter"] for w in cal.warnings if w["code"] == "implausible_trip"]
+    assert flagged == ["trip6"]
+
+
 # ---------------------------------------------------------------------------------------------
 # warnings widen the prediction interval
 

@@ -753,6 +753,32 @@ INTERVAL_WIDENING_PER_WARNING = 0.15
 INTERVAL_WIDENING_MAX = 2.5
 
 
+def implausible_trip_warnings(train_trips, spec, temperature, mech_source, validation) -> list[dict[str, str]]:
+    """``implausible_trip`` warnings: a training trip whose battery power the fitted model explains less
+    than :data:`~evenergy.realworld.validation.IMPLAUSIBLE_R2`, and a held-out one whose validation row
+    carries that note (a speed unit or column map wrong in that log, most likely)."""
+    from evenergy.realworld.validation import IMPLAUSIBLE_R2
+
+    out = []
+    for tr in train_trips:
+        p = _stack_power(spec, _Stack.of([tr], spec, mech_source), None, temperature)
+        r2 = power_metrics(tr.p_batt_w, p, tr.dt_s)["r2"]
+        if r2 < IMPLAUSIBLE_R2:
+            out.append((tr.name, r2, "training"))
+    for row in validation.trips if validation is not None else []:
+        if row["r2"] < IMPLAUSIBLE_R2:
+            out.append((row["trip"], row["r2"], "validation"))
+    return [
+        {
+            "code": "implausible_trip",
+            "parameter": name,
+            "message": f"{kind} trip {name}: battery power hardly follows the calibrated model (R2 {r2:.2f}); "
+            "check its speed unit (km/h read as m/s, or the reverse), time base and column map",
+        }
+        for name, r2, kind in out
+    ]
+
+
 def quality_warnings(
     parameters: dict[str, dict[str, Any]],
     fit: dict[str, Any],
@@ -773,7 +799,8 @@ def quality_warnings(
     (fewer than :data:`MIN_VALIDATION_TRIPS` held-out trips), ``single_trip`` (one trip in all),
     ``baseline_better`` (the plain regression beats the physics on the held-out median trip-energy
     error), ``prior_held`` (with ``priors``: the logs alone determine the value less well than its
-    prior does) and ``hvac_prior`` (HVAC terms the logs cannot identify, kept at the prior).
+    prior does) and ``hvac_prior`` (HVAC terms the logs cannot identify, kept at the prior). A trip the
+    calibrated model hardly explains is ``implausible_trip`` (:func:`implausible_trip_warnings`).
     """
     out: list[dict[str, str]] = []
 
@@ -1493,6 +1520,7 @@ def calibrate(
         base_med,
         hvac_report.get("notes", []),
     )
+    warnings.extend(implausible_trip_warnings(train_trips, spec, tmod, mech, validation))
     provenance = {
         "date": _dt.datetime.now().astimezone().isoformat(timespec="seconds"),
         "evenergy_version": __version__,

@@ -155,6 +155,23 @@ def power_metrics(measured_w, predicted_w, dt_s, mode=None) -> dict[str, float]:
 
 #: How the notes of a validation name what the logs held besides the drives.
 LEFT_OUT = "left out "
+
+#: A trip whose measured battery power the model explains less than this (R^2 over its 1 s bins) is
+#: implausible rather than badly modelled: the uncalibrated presets reach 0.62 or more on every shared
+#: log (TUM i3, e-208 Car Scanner, Leaf Spy), a speed in km/h read as m/s about 0.03.
+IMPLAUSIBLE_R2 = 0.3
+
+
+def plausibility_notes(r2: float) -> list[str]:
+    """The note of a trip whose battery power hardly follows the model (:data:`IMPLAUSIBLE_R2`)."""
+    if not r2 < IMPLAUSIBLE_R2:  # NaN (a constant power) is judged by the checks of the log
+        return []
+    return [
+        f"battery power hardly follows the model (R2 {r2:.2f}): check the speed unit (km/h read as m/s, or "
+        "the reverse), the time base, the column map and that the log is of this vehicle"
+    ]
+
+
 TRIP_KEYS = ("trip", "r2", "rmse_w", "energy_measured_kwh", "energy_predicted_kwh", "energy_error_pct")
 OVERALL_KEYS = ("r2", "rmse_w", "r2_traction", "trip_energy_mape_pct", "n_trips")
 
@@ -336,7 +353,7 @@ def validate(
             **m,
             "lag_s": trip.lag_s,
             "distance_km": trip.distance_km,
-            "notes": list(trip.notes),
+            "notes": list(trip.notes) + plausibility_notes(m["r2"]),
             "source_file": trip.source_file,
         }
         rows.append(row)
@@ -704,7 +721,7 @@ def validate_chain(trips: Sequence[TripData], spec, temperature=None, mech_sourc
                 **m,
                 "lag_s": tr.lag_s,
                 "distance_km": tr.distance_km,
-                "notes": list(tr.notes),
+                "notes": list(tr.notes) + plausibility_notes(m["r2"]),
                 "source_file": tr.source_file,
             }
         )
