@@ -303,3 +303,33 @@ def test_read_logs_concatenates_with_trip_column():
     assert list(long["trip"].unique()) == [f.stem for f in files]
     assert len(long) == 36
     assert len(read_logs(files)) == 2
+
+
+def test_format_detected_behind_a_byte_order_mark_whatever_the_encoding_after_it(tmp_path):
+    # a TUM header (latin-1 degree sign) behind a UTF-8 byte-order mark that an editor added
+    path = tmp_path / "TripX.csv"
+    path.write_bytes(b"\xef\xbb\xbfTime [s];Velocity [km/h];Ambient Temperature [\xb0C]\n0;0;5\n")
+    assert detect_format(path) == "tum"
+
+
+def test_carscanner_file_resaved_in_a_windows_code_page_reads_as_the_app_wrote_it(tmp_path):
+    # the app writes UTF-8 with the sign U+2103; a spreadsheet re-saving the file in Windows-1252 writes
+    # "°C" as the single byte 0xb0: the same columns and values either way
+    rows = []
+    for k in range(120):
+        t = f"12:00:{k // 2:02d}.{(k % 2) * 500:03d}"
+        rows.append([t, "7.5", "", "", ""] if k % 4 == 0 else [t, "", f"{20 + k % 7}", "", ""])
+        rows.append([t, "", "", "395.5", f"{36 + k % 5}"])
+
+    def write(path, sign, enc):
+        head = f'time,"Ambient temperature ({sign})","Battery DC Current (A)","Battery DC Voltage (V)","Vehicle speed (km/h)",'
+        path.write_bytes(("\n".join([head, *(",".join(r) + "," for r in rows)]) + "\n").encode(enc))
+
+    utf8, cp = tmp_path / "2024-01-05_12-00-00.csv", tmp_path / "w" / "2024-01-05_12-00-00.csv"
+    cp.parent.mkdir()
+    write(utf8, "\u2103", "utf-8")
+    write(cp, "\u00b0C", "cp1252")
+    a, b = read_log(utf8), read_log(cp)
+    assert detect_format(cp) == "carscanner"
+    assert list(a.columns) == list(b.columns) and "ambient_temp_c" in b.columns
+    pd.testing.assert_frame_equal(a, b)

@@ -191,11 +191,18 @@ def read_carscanner(
     """Read one Car Scanner CSV export and align its PIDs on a regular time grid."""
     path = Path(path)
     sign = check_current_sign(current_sign, path) or "discharge-positive"
+    # the app writes UTF-8; a file re-saved by a spreadsheet in a Windows code page has its degree sign
+    # as one byte (0xb0), which latin-1 reads as the same sign
+    encoding = "utf-8-sig"
     try:
-        raw = read_text_table(path, ",", "utf-8")
-    except (UnicodeDecodeError, ValueError) as exc:  # ParserError and EmptyDataError are ValueErrors
+        try:
+            raw = read_text_table(path, ",", encoding)
+        except UnicodeDecodeError:
+            encoding = "latin-1"
+            raw = read_text_table(path, ",", encoding)
+    except ValueError as exc:  # ParserError and EmptyDataError are ValueErrors
         raise LogFormatError(f"{path}: expected a Car Scanner CSV export, {str(exc).splitlines()[0]}") from None
-    check_header(read_header_cells(path, ",", "utf-8"), path)
+    check_header(read_header_cells(path, ",", encoding), path)
     raw = raw.loc[:, [c for c in raw.columns if not str(c).startswith("Unnamed")]]
     if raw.columns.size == 0 or str(raw.columns[0]).strip().lower() not in ("time", "timestamp"):
         raise LogFormatError(f"{path}, row 1: expected a first column 'time', found {raw.columns[:1].tolist()}")

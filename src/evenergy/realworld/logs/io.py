@@ -15,7 +15,8 @@ FORMATS = ("auto", "tum", "carscanner", "leafspy", "canze", "csv")
 def _first_line(path: Path) -> str:
     with open(path, "rb") as fh:
         head = fh.readline(65536)
-    for enc in ("utf-8-sig", "latin-1"):
+    head = head.removeprefix(b"\xef\xbb\xbf")  # a byte-order mark, whatever the encoding after it
+    for enc in ("utf-8", "latin-1"):
         try:
             return head.decode(enc).strip("\r\n")
         except UnicodeDecodeError:
