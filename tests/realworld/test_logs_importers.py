@@ -333,3 +333,22 @@ def test_carscanner_file_resaved_in_a_windows_code_page_reads_as_the_app_wrote_i
     assert detect_format(cp) == "carscanner"
     assert list(a.columns) == list(b.columns) and "ambient_temp_c" in b.columns
     pd.testing.assert_frame_equal(a, b)
+
+
+def test_table_with_rows_without_a_trip_name_or_a_true_false_signal_is_an_error(tmp_path):
+    from evenergy.errors import LogFormatError
+    from evenergy.realworld.trips import load_trips
+
+    t = np.arange(0.0, 120.0, 1.0)
+    a = pd.DataFrame({"time_s": t, "speed_mps": 10.0, "p_batt_w": 8000.0})
+    table = pd.concat([a.assign(trip=None), a.assign(trip="b")], ignore_index=True)
+    table.to_parquet(tmp_path / "two.parquet")
+    # grouping by trip would drop the unnamed rows and go on with one trip
+    with pytest.raises(LogFormatError, match="row 1, column 'trip': expected a trip name"):
+        load_trips([tmp_path / "two.parquet"])
+    a.assign(speed_mps=a["speed_mps"] > 5.0).to_parquet(tmp_path / "flag.parquet")
+    with pytest.raises(LogFormatError, match="column 'speed_mps': expected speed_mps as numbers, found true/false"):
+        read_log(tmp_path / "flag.parquet")
+    # a brake flag stays a flag
+    a.assign(brake=np.arange(t.size) % 10 == 0).to_parquet(tmp_path / "brake.parquet")
+    assert read_log(tmp_path / "brake.parquet")["brake"].sum() == 12

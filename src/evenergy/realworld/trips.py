@@ -286,7 +286,9 @@ def read_trip_table(path) -> list[pd.DataFrame] | None:
     except (OSError, ValueError) as exc:
         raise LogFormatError(f"{path}: expected a readable Parquet table, {exc}") from None
     out = []
-    for name, g in table.groupby("trip", sort=False):
+    from evenergy.realworld.logs.derive import trip_groups
+
+    for name, g in trip_groups(table, path):
         src = str(g["source_file"].iloc[0]) if "source_file" in g.columns else f"{path}[{name}]"
         g = g.drop(columns=[c for c in ("trip", "source_file") if c in g.columns]).reset_index(drop=True)
         for c in g.columns:

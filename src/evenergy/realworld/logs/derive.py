@@ -296,12 +296,25 @@ def summary(df: pd.DataFrame) -> dict:
     return out
 
 
+def trip_groups(table: pd.DataFrame, where: object = "table"):
+    """``(name, rows)`` of each trip of a table with a ``trip`` column, in order of appearance; a row
+    without a trip name is an error naming it (grouping would drop it silently)."""
+    missing = table["trip"].isna().to_numpy()
+    if missing.any():
+        i = int(np.flatnonzero(missing)[0])
+        raise LogFormatError(
+            f"{where}, row {i + 1}, column 'trip': expected a trip name, found none "
+            f"({int(missing.sum())} row(s) without one)"
+        )
+    return table.groupby("trip", sort=False)
+
+
 def split_trips(long: pd.DataFrame) -> list[pd.DataFrame]:
     """The trips of a long table with a ``trip`` column (as ``read_logs(..., concat=True)`` makes),
     each with its own metadata back in ``attrs``."""
     trips = long.attrs.get("trips", {})
     out = []
-    for name, g in long.groupby("trip", sort=False):
+    for name, g in trip_groups(long, long.attrs.get("source_file", "table")):
         g = g.drop(columns="trip").reset_index(drop=True)
         g.attrs = dict(trips.get(name, {}), trip=name)
         out.append(g)
@@ -330,4 +343,5 @@ __all__ = [
     "summary",
     "split_trips",
     "summary_table",
+    "trip_groups",
 ]

@@ -53,6 +53,9 @@ from evenergy.realworld.logs._common import (
 
 FORMAT = "csv"
 
+#: Targets that are on/off flags: true/false columns are read as 1/0.
+FLAG_TARGETS = ("brake", "regen_signal")
+
 # target -> (normalized column, function of the float array)
 _F = 5.0 / 9.0
 TARGETS: dict[str, tuple[str, Callable[[np.ndarray], np.ndarray]]] = {
@@ -232,6 +235,8 @@ def read_mapped(path, column_map=None, current_sign: str | None = None) -> pd.Da
             out["_start"] = ts.iloc[0].isoformat()
             sources["time_s"] = src
             continue
+        if series.dtype.kind == "b" and target not in FLAG_TARGETS:  # a flag read as 0 and 1 is no signal
+            raise LogFormatError(f"{path}, column '{src}': expected {target} as numbers, found true/false values")
         if series.dtype.kind in "fiub":
             x = series.to_numpy(dtype=float)
         else:
