@@ -138,7 +138,7 @@ def test_tum_speed_elevation_beats_baseline(tum_speed):
 @tum_only
 @pytest.mark.xfail(
     strict=True,
-    reason="measured median 9.93 % (target 4 %, baseline 16.7 %); what is left is the trip-to-trip spread of heater and A/C use at one ambient temperature (summer trips at 30-31 C drew 457-1610 W of A/C, winter trips at 5-9 C 1.1-3.4 kW of heating), which no model of the temperature alone predicts: the same speed path given the logged heater power reaches 4.76 % / 11.9 %, and a cabin warm-up term fitted on the standing bins moved the median by 0.2 % (9.99 to 9.80 % before the Kalman-smoothed elevation) (BENCHMARKS.md); with the torque path the same input gives median 8.3 %, max 17.2 %",
+    reason="measured median 9.93 % (target 4 %, baseline 16.7 %); what is left is the trip-to-trip spread of heater and A/C use at one ambient temperature (summer trips at 30-31 C drew 457-1610 W of A/C, winter trips at 5-9 C 1.1-3.4 kW of heating), which no model of the temperature alone predicts (fitted on the logged heater power of the training trips, the best model of temperature and duration, its comfort band even picked on the held-out trips, errs on HVAC alone by up to 20.1 % of a held-out trip's energy, median 3.8 %: TripB02 drew 3.41 kW at 7.2 C, 10 trips within 2 K 1.09-2.20 kW; benchmarks/bench_hvac_bound.py): the same speed path given the logged heater power reaches 4.76 % / 11.9 %, and a cabin warm-up term fitted on the standing bins moved the median by 0.2 % (9.99 to 9.80 % before the Kalman-smoothed elevation) (BENCHMARKS.md); with the torque path the same input gives median 8.3 %, max 17.2 %",
 )
 def test_tum_without_hvac_power_median_trip_error(tum_no_hvac):
     assert "logged heater + A/C power" not in tum_no_hvac.signals
@@ -149,7 +149,7 @@ def test_tum_without_hvac_power_median_trip_error(tum_no_hvac):
 @tum_only
 @pytest.mark.xfail(
     strict=True,
-    reason="measured max 23.2 % (target 10 %); what is left is the trip-to-trip spread of heater and A/C use at one ambient temperature (summer trips at 30-31 C drew 457-1610 W of A/C, winter trips at 5-9 C 1.1-3.4 kW of heating), which no model of the temperature alone predicts: the same speed path given the logged heater power reaches 4.76 % / 11.9 %, and a cabin warm-up term fitted on the standing bins moved the median by 0.2 % (9.99 to 9.80 % before the Kalman-smoothed elevation) (BENCHMARKS.md); with the torque path the same input gives median 8.3 %, max 17.2 %",
+    reason="measured max 23.2 % (target 10 %); what is left is the trip-to-trip spread of heater and A/C use at one ambient temperature (summer trips at 30-31 C drew 457-1610 W of A/C, winter trips at 5-9 C 1.1-3.4 kW of heating), which no model of the temperature alone predicts (fitted on the logged heater power of the training trips, the best model of temperature and duration, its comfort band even picked on the held-out trips, errs on HVAC alone by up to 20.1 % of a held-out trip's energy, median 3.8 %: TripB02 drew 3.41 kW at 7.2 C, 10 trips within 2 K 1.09-2.20 kW; benchmarks/bench_hvac_bound.py): the same speed path given the logged heater power reaches 4.76 % / 11.9 %, and a cabin warm-up term fitted on the standing bins moved the median by 0.2 % (9.99 to 9.80 % before the Kalman-smoothed elevation) (BENCHMARKS.md); with the torque path the same input gives median 8.3 %, max 17.2 %",
 )
 def test_tum_without_hvac_power_max_trip_error(tum_no_hvac):
     assert _val(tum_no_hvac)["trip_energy_max_abs_pct"] <= 10.0
