@@ -445,8 +445,28 @@ def test_gap_in_the_log_cuts_it_into_drives():
     assert pd.Timestamp(kept[1].attrs["start_datetime"]) == pd.Timestamp("2024-03-02T06:47:09") + pd.Timedelta(
         seconds=899 + 1200
     )
-    # a step the readers interpolate (10 s at 1 Hz) is no gap
+    # a short step (a tunnel, a logger's hiccup) is read across: no piece of a trip scored on its own
     assert [d.attrs["trip"] for d in drives([_gap_log(9.0)])[0]] == ["paused"]
+    assert [d.attrs["trip"] for d in drives([_gap_log(45.0)])[0]] == ["paused"]
+    assert [d.attrs["trip"] for d in drives([_gap_log(75.0)])[0]] == ["paused/drive1", "paused/drive2"]
+
+
+def test_the_drives_of_one_log_stay_on_one_side_of_the_split():
+    from evenergy.realworld.calibration import split_trips
+
+    names = ["Trip01/drive1", "Trip01/drive2", "Trip02", "Trip03/drive1", "Trip03/drive2", "Trip04", "Trip05"]
+    tr, va = split_trips(names, split="odd-even")
+    # the drive numbers (2) do not send half of an odd log to the validation set
+    assert tr == ["Trip01/drive1", "Trip01/drive2", "Trip03/drive1", "Trip03/drive2", "Trip05"]
+    assert va == ["Trip02", "Trip04"]
+    for seed in range(20):
+        tr, va = split_trips(names, holdout_fraction=0.4, seed=seed)
+        for log in ("Trip01", "Trip03"):
+            assert {f"{log}/drive1", f"{log}/drive2"} <= set(tr) or {f"{log}/drive1", f"{log}/drive2"} <= set(va)
+    # without cut logs the random split is the one drawn before, trip by trip
+    plain = [f"Trip{k:02d}" for k in range(1, 11)]
+    order = np.random.default_rng(3).permutation(10)
+    assert split_trips(plain, holdout_fraction=0.3, seed=3)[1] == [plain[i] for i in sorted(order[:3])]
 
 
 def test_gap_leaves_a_piece_too_short_to_be_a_drive_noted():

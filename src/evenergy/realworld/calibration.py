@@ -94,6 +94,7 @@ import pandas as pd
 
 from evenergy._util.jsonsafe import json_safe
 from evenergy.errors import EvEnergyError, FitError
+from evenergy.realworld.logs.sessions import log_name
 from evenergy.realworld.model import _Stack, _stack_power, model_battery_power, torque_inputs, torque_vehicle
 from evenergy.realworld.trips import TripData, load_trips, prepare_trip
 from evenergy.realworld.validation import ValidationResult, power_metrics, validate, validate_chain
@@ -289,7 +290,9 @@ def split_trips(
     ``split='odd-even'``: trips whose (last) number is odd train, even validate. ``train`` /
     ``validate``: glob patterns (or lists of them) on trip names or file names; with only one given,
     the other set is the rest. Otherwise a seeded random share ``holdout_fraction`` of the trips
-    validates (at least one when there are two trips or more).
+    validates (at least one when there are two trips or more). The drives cut from one log
+    (``<log>/drive<k>``, at a charging stop or a gap) stay together: odd-even reads the log's number, the
+    random share draws logs.
     """
     names = list(names)
     if len(set(names)) != len(names):
@@ -308,7 +311,7 @@ def split_trips(
     if split is not None:
         if split.strip().lower().replace("_", "-") != "odd-even":
             raise FitError(f"split: expected 'odd-even', found {split!r}")
-        nums = {n: _trip_number(n) for n in names}
+        nums = {n: _trip_number(log_name(n)) for n in names}  # the drives of one log go together
         bad = [n for n, k in nums.items() if k is None]
         if bad:
             raise FitError(f"split odd-even: expected a number in every trip name, found none in '{bad[0]}'")
@@ -327,14 +330,16 @@ def split_trips(
     else:
         if not 0.0 <= holdout_fraction < 1.0:
             raise FitError(f"holdout_fraction: expected a value in [0, 1), found {holdout_fraction}")
-        n_val = int(round(holdout_fraction * len(names)))
-        if holdout_fraction > 0 and len(names) >= 2:
-            n_val = min(max(n_val, 1), len(names) - 1)
+        # drawn by log: the drives cut from one log (at a gap or a charging stop) go to the same side
+        logs = list(dict.fromkeys(log_name(n) for n in names))
+        n_val = int(round(holdout_fraction * len(logs)))
+        if holdout_fraction > 0 and len(logs) >= 2:
+            n_val = min(max(n_val, 1), len(logs) - 1)
         rng = np.random.default_rng(seed)
-        order = rng.permutation(len(names))
-        va_set = {names[i] for i in order[:n_val]}
-        tr = [n for n in names if n not in va_set]
-        va = [n for n in names if n in va_set]
+        order = rng.permutation(len(logs))
+        va_logs = {logs[i] for i in order[:n_val]}
+        tr = [n for n in names if log_name(n) not in va_logs]
+        va = [n for n in names if log_name(n) in va_logs]
     if not tr:
         raise FitError("calibration: expected at least one training trip, found none")
     return tr, va

@@ -61,6 +61,11 @@ CURRENT_SIGNS = ("discharge-positive", "discharge-negative")
 #: Gaps (consecutive missing samples) shorter than this are interpolated by :func:`fill_short_gaps`.
 SHORT_GAP_S = 10.0
 
+#: A step without samples longer than this [s] (or than :func:`core_gap_limit_s`, if longer) is a gap in
+#: the log: what happened in it is unknown (the log is cut there into drives,
+#: :func:`evenergy.realworld.logs.sessions.split_charging`); shorter ones are read across.
+GAP_CUT_S = 60.0
+
 
 #: Physical bounds (inclusive) of the normalized columns, SI units: plausibility limits chosen for this
 #: package, wide enough for any passenger car and its weather. A value outside is an error, never a
@@ -135,7 +140,7 @@ def check_current_sign_energy(
     Recovered braking energy is a fraction of the traction energy on any trip that starts and ends
     at rest at similar heights (about 10-45 % in the campaigns this package reads); more than 100 %
     means the current is counted with the wrong sign. Charging at rest does not count (only samples
-    above :data:`MOVING_MPS`), nor a step across a gap in the log (longer than :func:`core_gap_limit_s`). Called only when the sign was not given: ``--current-sign`` with the
+    above :data:`MOVING_MPS`), nor a step across a gap in the log (longer than :data:`GAP_CUT_S`). Called only when the sign was not given: ``--current-sign`` with the
     sign of the source confirms an unusual trip (a long descent).
     """
     t = np.asarray(time_s, dtype=float)
@@ -144,7 +149,7 @@ def check_current_sign_energy(
     v = np.nan_to_num(np.asarray(speed_mps, dtype=float))
     p = np.nan_to_num(np.asarray(p_batt_w, dtype=float))
     # a step longer than the interpolated gaps is a gap in the log: what the battery did there is unknown
-    moving = (v[1:] > MOVING_MPS) & (v[:-1] > MOVING_MPS) & (np.diff(t) <= core_gap_limit_s(t))
+    moving = (v[1:] > MOVING_MPS) & (v[:-1] > MOVING_MPS) & (np.diff(t) <= max(core_gap_limit_s(t), GAP_CUT_S))
     e = 0.5 * (p[1:] + p[:-1]) * np.diff(t)
     traction = float(np.sum(np.clip(e[moving], 0.0, None)))
     regen = float(np.sum(np.clip(-e[moving], 0.0, None)))

@@ -6,22 +6,24 @@ a stretch with no sample at all; the e-208 collection also holds files cut out o
 found here, on the normalized tables the readers return, so that import, calibration and validation
 leave them out alike.
 
-A gap is a step between two samples longer than the longest gap that the readers interpolate
-(:func:`evenergy.realworld.logs._common.core_gap_limit_s`: 10 s, or three sampling steps of a slow
-logger). What the car did in it is unknown: read across it, a logger that paused for twenty minutes at
-60 km/h would add 20 km of driving nobody logged, and a parked night would add the 12 V load of every
-hour. The log is cut there into drives, as at a charging session.
+A gap is a step between two samples longer than a minute (:data:`GAP_CUT_S`; or than the readers
+interpolate, for a logger slower than one sample in 20 s). What the car did in it is unknown: read across
+it, a logger that paused for twenty minutes at 60 km/h would add 20 km of driving nobody logged, and a
+parked night would add the 12 V load of every hour. The log is cut there into drives, as at a charging
+session. Shorter steps (a tunnel, a logger's hiccup) are read across, as the readers bridge a signal's
+gap: cutting there would leave pieces of a trip to be scored as trips of their own.
 """
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from evenergy.realworld.logs._common import core_gap_limit_s
+from evenergy.realworld.logs._common import GAP_CUT_S, core_gap_limit_s
 from evenergy.units import J_PER_KWH
 
 
@@ -64,13 +66,22 @@ def charging_runs(df: pd.DataFrame) -> list[tuple[int, int]]:
     return runs
 
 
+#: The suffix :func:`split_charging` gives the drives of a log it cuts.
+_DRIVE_SUFFIX = re.compile(r"/drive\d+$")
+
+
+def log_name(trip: str) -> str:
+    """The name of the log a drive was cut from (the drive's name without its ``/drive<k>``)."""
+    return _DRIVE_SUFFIX.sub("", str(trip))
+
+
 def gap_starts(df: pd.DataFrame) -> list[int]:
-    """Indices of the samples that follow a gap: a step in ``time_s`` longer than
-    :func:`~evenergy.realworld.logs._common.core_gap_limit_s` of the log (module docstring)."""
+    """Indices of the samples that follow a gap: a step in ``time_s`` longer than :data:`GAP_CUT_S` and
+    than :func:`~evenergy.realworld.logs._common.core_gap_limit_s` of the log (module docstring)."""
     if "time_s" not in df.columns or len(df) < 2:
         return []
     t = df["time_s"].to_numpy(dtype=float)
-    return [int(k) + 1 for k in np.flatnonzero(np.diff(t) > core_gap_limit_s(t))]
+    return [int(k) + 1 for k in np.flatnonzero(np.diff(t) > max(core_gap_limit_s(t), GAP_CUT_S))]
 
 
 def _shift_start(start: object, seconds: float) -> str | None:
@@ -242,7 +253,9 @@ __all__ = [
     "charging_runs",
     "drive_key",
     "duplicate_trips",
+    "GAP_CUT_S",
     "gap_starts",
+    "log_name",
     "repeat_reason",
     "repeated_drives",
     "session_note",
