@@ -114,6 +114,22 @@ def test_fewer_than_three_training_trips_are_not_evaluated(physics):
     assert d["kept"] is False and d["cv_physics_median_abs_pct"] is None
 
 
+def test_drives_of_one_log_share_a_fold(physics):
+    train, held, phys = physics
+    tr = _measured(train, phys, _cold_drag, 500.0, 1)
+    # the six training trips as drives of two logs: a fold holds whole logs, so two folds
+    named = [dataclasses.replace(t, name=f"log{k // 3}/drive{k % 3 + 1}") for k, t in enumerate(tr)]
+    phys2 = {n.name: phys[t.name] for n, t in zip(named, tr)}
+    phys2.update({t.name: phys[t.name] for t in held})
+    rep = evaluate_residual(named, _measured(held, phys, _cold_drag, 500.0, 2), phys2)
+    assert rep.cv_folds == 2
+    # drives of a single log cannot be cross-validated by log: said, not a traceback
+    one = [dataclasses.replace(t, name=f"log0/drive{k + 1}") for k, t in enumerate(tr)]
+    phys1 = {n.name: phys[t.name] for n, t in zip(one, tr)} | {t.name: phys[t.name] for t in held}
+    rep1 = evaluate_residual(one, held, phys1)
+    assert not rep1.kept and "drives of one log" in rep1.reason
+
+
 def _write_logs(folder, cycles):
     from evenergy.realworld.logs import simulated_log
 

@@ -242,8 +242,21 @@ def evaluate_residual(
     missing = [t.name for t in [*train_trips, *validate_trips] if t.name not in physics]
     if missing:
         raise ValueError(f"expected the physics power of every trip, missing: {', '.join(missing)}")
-    k = min(MAX_FOLDS, n_tr)
-    groups = np.arange(n_tr)
+    from evenergy.realworld.logs.sessions import log_name
+
+    # one group per log: the drives cut from one log (at a gap or a charging stop) share a fold
+    logs = [log_name(t.name) for t in train_trips]
+    groups = np.array([list(dict.fromkeys(logs)).index(g) for g in logs])
+    k = min(MAX_FOLDS, int(groups.max()) + 1)
+    if k < 2:
+        return ResidualReport(
+            False,
+            f"not evaluated: the {n_tr} training trip(s) are drives of one log, and a cross-validation by "
+            "log needs two logs or more",
+            n_tr,
+            n_va,
+            model=model_desc,
+        )
     oof: dict[str, dict[str, float]] = {}
     for fit_idx, test_idx in GroupKFold(n_splits=k).split(groups, groups=groups):
         model = _fit([train_trips[i] for i in fit_idx], physics)
