@@ -225,6 +225,19 @@ def test_the_table_import_writes_is_read_by_predict_and_cycles_show(monkeypatch,
     assert json.loads(out)["climb_m"] == pytest.approx(0.02 * np.sum(v), rel=0.05)
 
 
+def test_import_of_a_paused_log_counts_its_drives_and_names_the_gap(monkeypatch, capsys, tmp_path):
+    # 15 minutes driving, the logger paused for 20 minutes, 15 more minutes
+    t1 = np.arange(0.0, 900.0)
+    t = np.concatenate([t1, t1 + 900.0 + 1200.0])
+    src = tmp_path / "paused.csv"
+    pd.DataFrame({"time_s": t, "speed_mps": 15.0, "voltage_v": 400.0, "current_a": 30.0}).to_csv(src, index=False)
+    code, out, err = run_main(monkeypatch, capsys, "import", src, "--out", tmp_path / "p.parquet")
+    assert code == 0, err
+    flat = " ".join(out.split())  # the table may wrap its title
+    assert "2 trip(s) ->" in flat and ", 1 left out" in flat
+    assert "paused (gap)" in flat and "paused/drive2" in flat
+
+
 # ------------------------------------------------------------------------------------------------
 # messages
 

@@ -57,7 +57,10 @@ def import_cmd(
             "soc_start",
             "soc_end",
         ]
-        _table(f"{len(rows)} trip(s) -> {out}", keys, [[r.get(k, "") for k in keys] for r in rows])
+        n_drives = sum("kind" not in r for r in rows)
+        others = len(rows) - n_drives
+        title = f"{n_drives} trip(s) -> {out}" + (f", {others} left out" if others else "")
+        _table(title, keys, [[r.get(k, "") for k in keys] for r in rows])
 
 
 def calibrate_cmd(
