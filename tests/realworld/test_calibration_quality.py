@@ -463,6 +463,9 @@ def test_the_drives_of_one_log_stay_on_one_side_of_the_split():
         tr, va = split_trips(names, holdout_fraction=0.4, seed=seed)
         for log in ("Trip01", "Trip03"):
             assert {f"{log}/drive1", f"{log}/drive2"} <= set(tr) or {f"{log}/drive1", f"{log}/drive2"} <= set(va)
+    # a pattern naming the log selects all of its drives
+    tr, va = split_trips(names, validate="Trip03")
+    assert va == ["Trip03/drive1", "Trip03/drive2"]
     # without cut logs the random split is the one drawn before, trip by trip
     plain = [f"Trip{k:02d}" for k in range(1, 11)]
     order = np.random.default_rng(3).permutation(10)

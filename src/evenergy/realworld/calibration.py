@@ -288,7 +288,8 @@ def split_trips(
     """Training and validation trip names, split by trip.
 
     ``split='odd-even'``: trips whose (last) number is odd train, even validate. ``train`` /
-    ``validate``: glob patterns (or lists of them) on trip names or file names; with only one given,
+    ``validate``: glob patterns (or lists of them) on trip names, file names or the name of the log a
+    drive was cut from; with only one given,
     the other set is the rest. Otherwise a seeded random share ``holdout_fraction`` of the trips
     validates (at least one when there are two trips or more). The drives cut from one log
     (``<log>/drive<k>``, at a charging stop or a gap) stay together: odd-even reads the log's number, the
@@ -298,15 +299,19 @@ def split_trips(
     if len(set(names)) != len(names):
         raise FitError("trips: expected unique trip names, found duplicates")
 
+    def hit(n, p):
+        # a trip's name, its file stem, or the log it was cut from (all the drives of ``log``)
+        return fnmatch.fnmatch(n, p) or fnmatch.fnmatch(Path(n).stem, p) or fnmatch.fnmatch(log_name(n), p)
+
     def match(pats, option):
         pats = [pats] if isinstance(pats, str) else list(pats)
         for p in pats:
-            if not any(fnmatch.fnmatch(n, p) or fnmatch.fnmatch(Path(n).stem, p) for n in names):
+            if not any(hit(n, p) for n in names):
                 raise FitError(
                     f"{option} '{p}': matches none of the {len(names)} trip(s) "
                     f"({', '.join(names[:5])}{', ...' if len(names) > 5 else ''})"
                 )
-        return [n for n in names if any(fnmatch.fnmatch(n, p) or fnmatch.fnmatch(Path(n).stem, p) for p in pats)]
+        return [n for n in names if any(hit(n, p) for p in pats)]
 
     if split is not None:
         if split.strip().lower().replace("_", "-") != "odd-even":
