@@ -281,6 +281,10 @@ def test_interval_from_calibration_residuals(tmp_path):
     }
     iv2 = P.energy_interval(None, 0.9, calibration=big)
     assert iv2.low_pct == pytest.approx(-9.0) and iv2.high_pct == pytest.approx(9.0)
+    # a calibration with two held-out trips: the default width, said to be for that reason (not "uncalibrated")
+    few = P.energy_interval(None, 0.9, calibration={"trip_energy_error_pct": [1.0, -2.0]})
+    assert few.high_pct == pytest.approx(1.6448536 * 6.0, rel=1e-6)
+    assert "only 2 held-out trip residual(s)" in few.source and "uncalibrated" not in few.source
     (tmp_path / "bad.json").write_text('{"trip_energy_error_pct": "a lot"}')
     with pytest.raises(ModelFileError, match="trip_energy_error_pct"):
         P.energy_interval(None, calibration=tmp_path / "bad.json")

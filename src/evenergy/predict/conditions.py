@@ -205,7 +205,12 @@ def energy_interval(spec=None, confidence: float = 0.9, calibration: str | Path 
         q = float(stdtrit(n - 1, 0.5 + confidence / 2)) * float(r.std(ddof=1)) * math.sqrt(1 + 1 / n)
         m = float(r.mean())
         return EnergyInterval(m - q, m + q, confidence, f"calibration {where} ({n} trips, t interval)", n)
-    return dc_replace(default, source=default.source + f"; {where} has only {n} residual(s)")
+    # a calibration with too few held-out trips to say its own spread: the default, and why
+    return dc_replace(
+        default,
+        source=f"default +-{z * DEFAULT_SIGMA_PCT:.1f} % (sigma {DEFAULT_SIGMA_PCT:g} % of trip energy): "
+        f"{where} has only {n} held-out trip residual(s), 3 are needed for its own interval",
+    )
 
 
 # ------------------------------------------------------------------------------------------------
