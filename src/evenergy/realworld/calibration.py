@@ -769,23 +769,20 @@ def implausible_trip_warnings(train_trips, spec, temperature, mech_source, valid
     carries that note (a speed unit or column map wrong in that log, most likely)."""
     from evenergy.realworld.validation import IMPLAUSIBLE_R2
 
-    out = []
-    for tr in train_trips:
-        p = _stack_power(spec, _Stack.of([tr], spec, mech_source), None, temperature)
-        r2 = power_metrics(tr.p_batt_w, p, tr.dt_s)["r2"]
-        if r2 < IMPLAUSIBLE_R2:
-            out.append((tr.name, r2, "training"))
-    for row in validation.trips if validation is not None else []:
-        if row["r2"] < IMPLAUSIBLE_R2:
-            out.append((row["trip"], row["r2"], "validation"))
+    # the training trips scored as the fit saw them: the compiled chain over their bins
+    scored = [("training", validate_chain(train_trips, spec, temperature, mech_source).trips if train_trips else [])]
+    scored.append(("validation", validation.trips if validation is not None else []))
     return [
         {
             "code": "implausible_trip",
-            "parameter": name,
-            "message": f"{kind} trip {name}: battery power hardly follows the calibrated model (R2 {r2:.2f}); "
-            "check its speed unit (km/h read as m/s, or the reverse), time base and column map",
+            "parameter": row["trip"],
+            "message": f"{kind} trip {row['trip']}: battery power hardly follows the calibrated model "
+            f"(R2 {row['r2']:.2f}); check its speed unit (km/h read as m/s, or the reverse), time base and "
+            "column map",
         }
-        for name, r2, kind in out
+        for kind, rows in scored
+        for row in rows
+        if row["r2"] < IMPLAUSIBLE_R2
     ]
 
 

@@ -245,9 +245,9 @@ def evaluate_residual(
     from evenergy.realworld.logs.sessions import log_name
 
     # one group per log: the drives cut from one log (at a gap or a charging stop) share a fold
-    logs = [log_name(t.name) for t in train_trips]
-    groups = np.array([list(dict.fromkeys(logs)).index(g) for g in logs])
-    k = min(MAX_FOLDS, int(groups.max()) + 1)
+    first: dict[str, int] = {}  # group labels in order of appearance (np.arange(n) where no log is cut)
+    groups = np.array([first.setdefault(log_name(t.name), len(first)) for t in train_trips])
+    k = min(MAX_FOLDS, len(first))
     if k < 2:
         return ResidualReport(
             False,
