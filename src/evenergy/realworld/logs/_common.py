@@ -208,6 +208,15 @@ def read_header_cells(path: str | Path, delimiter: str = ",", encoding: str = "u
         return line.rstrip("\r\n").split(delimiter)
 
 
+def read_text_table_any_encoding(path: str | Path, sep: str = ",") -> tuple[pd.DataFrame, str]:
+    """:func:`read_text_table` in UTF-8 (a byte-order mark dropped), else in latin-1 (a file saved in a
+    Windows code page: the degree sign as the one byte 0xb0); returns the table and the encoding read."""
+    try:
+        return read_text_table(path, sep, "utf-8-sig"), "utf-8-sig"
+    except UnicodeDecodeError:
+        return read_text_table(path, sep, "latin-1"), "latin-1"
+
+
 def read_text_table(path: str | Path, sep: str = ",", encoding: str = "utf-8") -> pd.DataFrame:
     """Every column of a delimited file as text (``pd.read_csv``), where a row with more fields than
     the header is an error naming the row (pandas would drop the extra fields with a warning)."""

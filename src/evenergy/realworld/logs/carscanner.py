@@ -42,7 +42,7 @@ from evenergy.realworld.logs._common import (
     check_time,
     finalize,
     read_header_cells,
-    read_text_table,
+    read_text_table_any_encoding,
     to_float,
 )
 
@@ -191,15 +191,9 @@ def read_carscanner(
     """Read one Car Scanner CSV export and align its PIDs on a regular time grid."""
     path = Path(path)
     sign = check_current_sign(current_sign, path) or "discharge-positive"
-    # the app writes UTF-8; a file re-saved by a spreadsheet in a Windows code page has its degree sign
-    # as one byte (0xb0), which latin-1 reads as the same sign
-    encoding = "utf-8-sig"
+    # the app writes UTF-8; a file re-saved by a spreadsheet in a Windows code page is read as latin-1
     try:
-        try:
-            raw = read_text_table(path, ",", encoding)
-        except UnicodeDecodeError:
-            encoding = "latin-1"
-            raw = read_text_table(path, ",", encoding)
+        raw, encoding = read_text_table_any_encoding(path, ",")
     except ValueError as exc:  # ParserError and EmptyDataError are ValueErrors
         raise LogFormatError(f"{path}: expected a Car Scanner CSV export, {str(exc).splitlines()[0]}") from None
     check_header(read_header_cells(path, ",", encoding), path)

@@ -47,7 +47,7 @@ from evenergy.realworld.logs._common import (
     check_header,
     finalize,
     read_header_cells,
-    read_text_table,
+    read_text_table_any_encoding,
     to_float,
 )
 
@@ -166,12 +166,7 @@ def _load_table(path: Path, delimiter: str | None, decimal: str) -> pd.DataFrame
             raise LogFormatError(f"{path}: expected a Parquet file, {str(exc).splitlines()[0]}") from None
     sep = delimiter or _sniff_delimiter(path)
     try:
-        try:
-            encoding = "utf-8-sig"
-            table = read_text_table(path, sep, encoding)
-        except UnicodeDecodeError:
-            encoding = "latin-1"
-            table = read_text_table(path, sep, encoding)
+        table, encoding = read_text_table_any_encoding(path, sep)
     except (ValueError, csv.Error) as exc:  # ParserError, EmptyDataError and a bad separator are ValueErrors
         raise LogFormatError(f"{path}: expected a delimited text file, {str(exc).splitlines()[0]}") from None
     table.attrs["header"] = read_header_cells(path, sep if len(sep) == 1 else ",", encoding)
