@@ -140,16 +140,17 @@ def check_current_sign_energy(
     Recovered braking energy is a fraction of the traction energy on any trip that starts and ends
     at rest at similar heights (about 10-45 % in the campaigns this package reads); more than 100 %
     means the current is counted with the wrong sign. Charging at rest does not count (only samples
-    above :data:`MOVING_MPS`), nor a step across a gap in the log (longer than :data:`GAP_CUT_S`). Called only when the sign was not given: ``--current-sign`` with the
-    sign of the source confirms an unusual trip (a long descent).
+    above :data:`MOVING_MPS`), nor a step across a gap in the log (:func:`gap_cut_s`). Called only when
+    the sign was not given: ``--current-sign`` with the sign of the source confirms an unusual trip (a
+    long descent).
     """
     t = np.asarray(time_s, dtype=float)
     if t.size < 2:
         return
     v = np.nan_to_num(np.asarray(speed_mps, dtype=float))
     p = np.nan_to_num(np.asarray(p_batt_w, dtype=float))
-    # a step longer than the interpolated gaps is a gap in the log: what the battery did there is unknown
-    moving = (v[1:] > MOVING_MPS) & (v[:-1] > MOVING_MPS) & (np.diff(t) <= max(core_gap_limit_s(t), GAP_CUT_S))
+    # a step across a gap in the log: what the battery did there is unknown
+    moving = (v[1:] > MOVING_MPS) & (v[:-1] > MOVING_MPS) & (np.diff(t) <= gap_cut_s(t))
     e = 0.5 * (p[1:] + p[:-1]) * np.diff(t)
     traction = float(np.sum(np.clip(e[moving], 0.0, None)))
     regen = float(np.sum(np.clip(-e[moving], 0.0, None)))
@@ -317,6 +318,12 @@ def core_gap_limit_s(time_s: np.ndarray) -> float:
     t = np.asarray(time_s, dtype=float)
     step = float(np.median(np.diff(t))) if t.size > 1 else 0.0
     return max(SHORT_GAP_S, 3.0 * step)
+
+
+def gap_cut_s(time_s: np.ndarray) -> float:
+    """Shortest step without samples that is a gap in the log (:data:`GAP_CUT_S`, or
+    :func:`core_gap_limit_s` for a logger slower than one sample in 20 s)."""
+    return max(core_gap_limit_s(time_s), GAP_CUT_S)
 
 
 def fill_short_gaps(df: pd.DataFrame, columns, max_gap_s: float = SHORT_GAP_S) -> dict[str, dict]:

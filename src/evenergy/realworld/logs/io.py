@@ -217,7 +217,7 @@ def import_logs(
             rows.append(summary(df))
             frames.append(df.assign(trip=name, source_file=str(p)))
     if not frames:
-        n_charge = sum(s.get("kind", "charging") == "charging" for s in sessions)
+        n_charge = sum(s["kind"] == "charging" for s in sessions)
         raise LogFormatError(
             f"expected at least one drive in the logs, found only {n_charge} charging session(s)"
             f" and {len(sessions) - n_charge} gap(s) or piece(s) shorter than 100 m"
@@ -227,7 +227,7 @@ def import_logs(
         if r.get("trip") in dup:
             r["duplicate_of"] = dup[r["trip"]]
     for sess in sessions:
-        kind = sess.get("kind", "charging")
+        kind = sess["kind"]
         row = {"trip": f"{sess['trip']} ({kind})", "kind": kind, "duration_s": sess["duration_s"]}
         if kind == "charging":
             row["energy_kwh"] = sess["energy_kwh"]

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from evenergy.realworld.logs._common import GAP_CUT_S, core_gap_limit_s
+from evenergy.realworld.logs._common import GAP_CUT_S, gap_cut_s
 from evenergy.units import J_PER_KWH
 
 
@@ -76,12 +76,12 @@ def log_name(trip: str) -> str:
 
 
 def gap_starts(df: pd.DataFrame) -> list[int]:
-    """Indices of the samples that follow a gap: a step in ``time_s`` longer than :data:`GAP_CUT_S` and
-    than :func:`~evenergy.realworld.logs._common.core_gap_limit_s` of the log (module docstring)."""
+    """Indices of the samples that follow a gap: a step in ``time_s`` longer than
+    :func:`~evenergy.realworld.logs._common.gap_cut_s` of the log (module docstring)."""
     if "time_s" not in df.columns or len(df) < 2:
         return []
     t = df["time_s"].to_numpy(dtype=float)
-    return [int(k) + 1 for k in np.flatnonzero(np.diff(t) > max(core_gap_limit_s(t), GAP_CUT_S))]
+    return [int(k) + 1 for k in np.flatnonzero(np.diff(t) > gap_cut_s(t))]
 
 
 def _shift_start(start: object, seconds: float) -> str | None:
@@ -176,7 +176,7 @@ def _span(seconds: float) -> str:
 
 def session_note(session: dict[str, Any]) -> tuple[str, str]:
     """``(key, why)`` of a cut of :func:`split_charging`, as the notes of what is left out name it."""
-    kind = session.get("kind", "charging")
+    kind = session["kind"]
     key = f"{session['trip']}@{session['start_s']:.0f}s"
     if kind == "gap":
         return key, f"no sample for {_span(session['duration_s'])} (a gap in the log): cut there into drives"
