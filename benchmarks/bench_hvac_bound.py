@@ -23,12 +23,13 @@ by the held-out score itself: optimistic bounds that no calibration can reach.
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 
 import numpy as np
 
-from _common import REPO_ROOT, log
+from _common import REPO_ROOT, cpu_model, log
 
 DATA = REPO_ROOT.parent / "shared" / "data" / "bmw_i3_tum"
 SECTION = "## Calibration: heater and A/C energy from the temperature alone"
@@ -128,7 +129,8 @@ def markdown(rows: list[dict], spread: str) -> str:
     lines = [
         SECTION,
         "",
-        f"`python benchmarks/bench_hvac_bound.py --write`, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}:",
+        f"`python benchmarks/bench_hvac_bound.py --write`, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
+        f"on {cpu_model()} ({os.cpu_count()} cores; not a speed benchmark):",
         "models of a trip's heater and A/C energy from its mean ambient temperature and duration (a constant",
         "draw, heating and cooling slopes, a warm-up energy per trip; the script's docstring), fitted on the",
         "logged heater and A/C power of the odd TUM trips and scored on the even ones. The error is the HVAC",
