@@ -68,6 +68,15 @@ class Bound:
         return self._u(v) + (f" ({v * 100:g} %)" if self.percent and math.isfinite(v) else "")
 
 
+#: Fastest and steepest a speed trace may be (a cycle file, a trip, a trace given by code): beyond 400 km/h
+#: no road vehicle drives, and no road is steeper than 30 degrees (57.7 %; the steepest streets are about
+#: 35 %). The elevation-derived grades clip well inside this (25 % and 30 degrees).
+TRACE_MAX_SPEED_MPS = 400.0 / 3.6
+TRACE_MAX_SLOPE_RAD = math.asin(0.5)  # 30 degrees, the sine at which the log grade is clipped
+#: Lowest and highest a road can be (m above sea level): the Dead Sea shore road at about -430 m, the
+#: highest passes at about 5,800 m; beyond is an elevation in another unit (feet, cm) or a bad fix.
+ELEVATION_RANGE_M = (-500.0, 9000.0)
+
 #: name -> bound. Names are the keyword or column names the user gives.
 BOUNDS: dict[str, Bound] = {
     # trip conditions (engine.Conditions and the scenario columns of simulate_batch)
@@ -156,6 +165,9 @@ def limits(names) -> np.ndarray:
 
 __all__ = [
     "INF",
+    "TRACE_MAX_SPEED_MPS",
+    "TRACE_MAX_SLOPE_RAD",
+    "ELEVATION_RANGE_M",
     "Bound",
     "BOUNDS",
     "check",

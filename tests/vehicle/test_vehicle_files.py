@@ -216,8 +216,13 @@ def test_load_users_own_file(tmp_path):
 
 BAD = {
     # case: (edit of the Zoe file, key named, expected part, found part)
-    "missing": (("curb_mass_kg = 1468", ""), "curb_mass_kg", "expected a number > 0", "found nothing"),
-    "negative": (("curb_mass_kg = 1468", "curb_mass_kg = -5"), "curb_mass_kg", "expected a number > 0", "found -5"),
+    "missing": (("curb_mass_kg = 1468", ""), "curb_mass_kg", "expected a number >= 50 and <= 50000", "found nothing"),
+    "negative": (
+        ("curb_mass_kg = 1468", "curb_mass_kg = -5"),
+        "curb_mass_kg",
+        "expected a number >= 50 and <= 50000",
+        "found -5",
+    ),
     "string": (("curb_mass_kg = 1468", 'curb_mass_kg = "heavy"'), "curb_mass_kg", "expected a number", 'found "heavy"'),
     "boolean": (("curb_mass_kg = 1468", "curb_mass_kg = true"), "curb_mass_kg", "expected a number", "found true"),
     "fractional_count": (
@@ -349,7 +354,7 @@ def test_replace_errors():
         VehicleFileError, match=r"key 'curb_mass_kgs': unknown vehicle parameter \(did you mean 'curb_mass_kg'"
     ):
         zoe.replace(curb_mass_kgs=1500)
-    with pytest.raises(VehicleFileError, match=r"key 'curb_mass_kg': expected a number > 0 .*found -1"):
+    with pytest.raises(VehicleFileError, match=r"key 'curb_mass_kg': expected a number >= 50 .*found -1"):
         zoe.replace(curb_mass_kg=-1)
     with pytest.raises(VehicleFileError, match=r"key 'battery_cells_series': expected an integer"):
         zoe.replace(battery_cells_series=95.5)

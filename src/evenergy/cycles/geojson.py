@@ -68,15 +68,25 @@ def _lines(path, obj, where: str, props: dict | None, out: list) -> None:
         raise CycleError(f"{path}, {where}: expected a GeoJSON geometry, found type {t!r}")
 
 
-def _limit(props: dict) -> float | None:
+def _limit(props: dict, path: object = "GeoJSON", where: str = "the file") -> float | None:
+    """The speed limit (km/h) of a feature's properties; None where it gives none. Text that is not a
+    number (OpenStreetMap's ``maxspeed = "none"`` or ``"signals"``) gives none; true or false, or a number
+    that is not a speed (zero, negative, NaN), is an error naming the property."""
     for key in ("speed_kmh", "maxspeed", "speed_limit_kmh"):
-        if key in props and props[key] is not None:
-            try:
-                v = float(props[key])
-            except (TypeError, ValueError):
+        if key not in props or props[key] is None:
+            continue
+        raw = props[key]
+        if isinstance(raw, bool):
+            raise CycleError(f"{path}, {where}, property '{key}': expected a speed in km/h, found {json.dumps(raw)}")
+        try:
+            v = float(raw)
+        except (TypeError, ValueError):
+            continue
+        if not (math.isfinite(v) and v > 0):
+            if isinstance(raw, str):
                 continue
-            if math.isfinite(v) and v > 0:
-                return v
+            raise CycleError(f"{path}, {where}, property '{key}': expected a speed > 0 km/h, found {raw!r}")
+        return v
     return None
 
 
@@ -93,7 +103,7 @@ def parse_geojson_route(data, path="GeoJSON", name: str | None = None) -> GeoJso
     for where, coords, props in lines:
         if not isinstance(coords, list):
             raise CycleError(f"{path}, {where}: expected a list of coordinates, found {type(coords).__name__}")
-        v = _limit(props)
+        v = _limit(props, path, where)
         for k, c in enumerate(coords, start=1):
             ok = isinstance(c, (list, tuple)) and 2 <= len(c) <= 4
             try:
@@ -144,7 +154,12 @@ def read_geojson_route(path) -> GeoJsonRoute:
         raise CycleError(f"{path}: expected UTF-8 text, found byte {exc.object[exc.start]:#04x}") from None
     except json.JSONDecodeError as exc:
         raise CycleError(f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
-    return parse_geojson_route(data, path)
+    except RecursionError:
+        raise CycleError(f"{path}: expected a GeoJSON route, found JSON nested too deeply to read") from None
+    try:
+        return parse_geojson_route(data, path)
+    except RecursionError:
+        raise CycleError(f"{path}: expected a GeoJSON route, found geometries nested too deeply to read") from None
 
 
 def read_geojson_trip(path, *, speed_kmh: float | None = None, elevation_window_m: float = 200.0, dem=None):

@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from evenergy.bounds import ELEVATION_RANGE_M, TRACE_MAX_SPEED_MPS
 from evenergy.cycles.cycle import Cycle
 from evenergy.errors import CycleError
 
@@ -346,6 +347,14 @@ def trip_from_points(
         ele = ele.copy()
         ele[missing] = elevation_from_dem(dem, lat[missing], lon[missing], first_point=np.flatnonzero(missing))
         warnings.append(f"{label}: elevation of {int(missing.sum())} point(s) from the DEM {dem} (bilinear)")
+    lo, hi = ELEVATION_RANGE_M
+    off = np.isfinite(ele) & ~((ele >= lo) & (ele <= hi))
+    if off.any():
+        i = int(np.argmax(off))
+        raise CycleError(
+            f"{label}, point {i + 1}: expected an elevation within {lo:g}..{hi:g} m (the lowest and highest "
+            f"roads), found {ele[i]:g}"
+        )
     has_ele = bool(np.isfinite(ele).any())
     if not has_ele:
         warnings.append(f"{label}: no elevation in the route and no DEM (--dem FILE.tif): the route is driven flat")
@@ -386,6 +395,14 @@ def trip_from_points(
             pad = np.concatenate([np.full(k // 2, w[0]), w, np.full(k - 1 - k // 2, w[-1])])
             w = np.convolve(pad, np.ones(k) / k, mode="valid")
         v = np.concatenate([[w[0]], 0.5 * (w[1:] + w[:-1]), [w[-1]]])
+        if np.any(v > TRACE_MAX_SPEED_MPS):
+            k = int(np.argmax(v > TRACE_MAX_SPEED_MPS))
+            i = min(int(np.searchsorted(t_pts, tg[k], side="right")), n_pts - 1)
+            raise CycleError(
+                f"{label}, point {i + 1}: the track moves at {v[k] * 3.6:.0f} km/h there (averaged over {smooth_s:g} s); "
+                f"expected at most {TRACE_MAX_SPEED_MPS * 3.6:g} km/h: a fix in the wrong place, or times in "
+                f"another unit"
+            )
         time_s = tg - tg[0]
         speed = np.maximum(v, 0.0)
         s_samp = sg
@@ -406,9 +423,10 @@ def trip_from_points(
             # forward fill
             idx = np.where(np.isfinite(lim), np.arange(len(lim)), 0)
             lim = lim[np.maximum.accumulate(idx)]
-        if not (np.all(lim > 0) and np.all(np.isfinite(lim))):
-            i = int(np.argmax(~(lim > 0) | ~np.isfinite(lim)))
-            raise CycleError(f"{label}, point {i + 1}: expected a speed > 0 km/h, found {lim[i]:g}")
+        top_kmh = TRACE_MAX_SPEED_MPS * 3.6
+        if not (np.all(lim > 0) and np.all(lim <= top_kmh)):
+            i = int(np.argmax(~((lim > 0) & (lim <= top_kmh))))
+            raise CycleError(f"{label}, point {i + 1}: expected a speed > 0 and <= {top_kmh:g} km/h, found {lim[i]:g}")
         # distance grid: the points plus a regular step; each leg at the limit of its first point
         grid = distance_grid(s_pts, s_pts[-1], step_m)
         leg = np.clip(np.searchsorted(s_pts, grid, side="right") - 1, 0, len(s_pts) - 2)

@@ -17,10 +17,12 @@ with a one-line message naming the file, the 1-based data row, what was expected
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 
+from evenergy.bounds import ELEVATION_RANGE_M, TRACE_MAX_SLOPE_RAD, TRACE_MAX_SPEED_MPS
 from evenergy.cycles.grade import WINDOW_M
 from evenergy.cycles.grade import grade_from_trace as grade_from_elevation
 from evenergy.errors import CycleError, EvEnergyError, where
@@ -186,21 +188,37 @@ def load_cycle_file(path, *, name: str | None = None, elevation_window_m: float 
             f"{where(path, row=i + 1)}: expected a non-negative speed in column '{scol}', found {speed[i]:g}"
         )
     speed_mps = speed * SPEED_COLUMNS[scol]
+    if (speed_mps > TRACE_MAX_SPEED_MPS).any():
+        i = int(np.argmax(speed_mps > TRACE_MAX_SPEED_MPS))
+        top = TRACE_MAX_SPEED_MPS / SPEED_COLUMNS[scol]
+        raise CycleError(
+            f"{where(path, row=i + 1)}: expected a speed of at most {top:.4g} in column '{scol}' "
+            f"({TRACE_MAX_SPEED_MPS * 3.6:g} km/h), found {speed[i]:g}"
+        )
 
     grade = None
     if grade_cols:
         gcol = grade_cols[0]
         g = _numeric_column(df, gcol, path)
-        if gcol == "grade_rad":
-            if (np.abs(g) >= np.pi / 2).any():
-                i = int(np.argmax(np.abs(g) >= np.pi / 2))
+        if gcol in ("grade_rad", "grade_pct"):
+            grade = g if gcol == "grade_rad" else pct_to_rad(g)
+            steep = ~(np.abs(grade) <= TRACE_MAX_SLOPE_RAD)
+            if steep.any():
+                i = int(np.argmax(steep))
+                top = TRACE_MAX_SLOPE_RAD if gcol == "grade_rad" else 100.0 * math.tan(TRACE_MAX_SLOPE_RAD)
                 raise CycleError(
-                    f"{where(path, row=i + 1)}: expected a grade angle within +-pi/2 rad in column 'grade_rad', found {g[i]:g}"
+                    f"{where(path, row=i + 1)}: expected a road grade within +-{top:.4g} in column '{gcol}' "
+                    f"(a slope of {math.degrees(TRACE_MAX_SLOPE_RAD):g} degrees), found {g[i]:g}"
                 )
-            grade = g
-        elif gcol == "grade_pct":
-            grade = pct_to_rad(g)
         else:
+            lo, hi = ELEVATION_RANGE_M
+            off = ~((g >= lo) & (g <= hi))
+            if off.any():
+                i = int(np.argmax(off))
+                raise CycleError(
+                    f"{where(path, row=i + 1)}: expected an elevation within {lo:g}..{hi:g} m in column "
+                    f"'elevation_m' (the lowest and highest roads), found {g[i]:g}"
+                )
             grade = grade_from_elevation(t, speed_mps, g, window_m=elevation_window_m)
 
     label = name or path.stem

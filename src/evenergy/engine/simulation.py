@@ -18,6 +18,7 @@ top of the usable window; the cell SOC of eq. 6 is the column ``soc_cell``.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from functools import lru_cache
@@ -29,7 +30,7 @@ from evenergy import bounds
 from evenergy._util.typing import ArrayLike, FloatArray
 from evenergy.cycles.cycle import Cycle
 from evenergy.engine import aot, layout
-from evenergy.errors import SimulationError
+from evenergy.errors import SimulationError, VehicleFileError
 from evenergy.physics import auxiliary, dynamics, motor
 from evenergy.units import J_PER_KWH, RPM_TO_RADPS
 from evenergy.vehicle.spec import VehicleSpec, load_vehicle
@@ -167,14 +168,47 @@ class CompiledVehicle:
 def compile_vehicle(spec: VehicleSpec | str) -> CompiledVehicle:
     """Lay out a vehicle's parameters, motor loss map and battery tables for the kernels."""
     spec = load_vehicle(spec)
-    return _compile_cached(spec.model_dump_json())
+    return _compile_cached(spec.model_dump_json(), _map_file_stamp(spec.motor_efficiency_map_file))
+
+
+def _map_file_stamp(path: str | None) -> tuple[int, int] | None:
+    """Size and modification time of a motor map file: part of the compiled vehicle's cache key, so
+    that a map edited on disk is read again (None where there is no map or it cannot be read; the
+    loader then says why)."""
+    if not path:
+        return None
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        return None
+    return (st.st_size, st.st_mtime_ns)
+
+
+#: The part of the motor's envelope (speed and torque) a motor map must cover: beyond its edges the
+#: map's losses would be held at the edge's values.
+MAP_COVERAGE = 0.95
+#: ... and at most this multiple of it: a map reaching twice the motor's speed or torque is not this
+#: motor's (or is in other units: rad/s for rpm is a factor 9.5).
+MAP_REACH = 2.0
 
 
 @lru_cache(maxsize=32)
-def _compile_cached(spec_json: str) -> CompiledVehicle:
+def _compile_cached(spec_json: str, map_stamp: tuple[int, int] | None = None) -> CompiledVehicle:
     spec = VehicleSpec.model_validate_json(spec_json)
     if spec.motor_efficiency_map_file:
         lm = motor.load_efficiency_csv(spec.motor_efficiency_map_file)
+        w_map, t_map = float(np.max(lm.speed_radps)), float(np.max(np.abs(lm.torque_nm)))
+        w_max, t_max = spec.motor_max_speed_radps, spec.motor_max_torque_nm
+        if not (
+            MAP_COVERAGE * w_max <= w_map <= MAP_REACH * w_max and MAP_COVERAGE * t_max <= t_map <= MAP_REACH * t_max
+        ):
+            raise VehicleFileError(
+                f"{spec.motor_efficiency_map_file}: expected a motor map that reaches the motor's "
+                f"{spec.motor_max_speed_rpm:g} rpm and {spec.motor_max_torque_nm:g} N*m (motor_max_speed_rpm and "
+                f"motor_max_torque_nm of {spec.source_file or spec.name}; {MAP_COVERAGE:g} to {MAP_REACH:g} times "
+                f"each), found one up to "
+                f"{w_map * 30.0 / math.pi:.0f} rpm and {t_map:.0f} N*m"
+            )
     else:
         lm = motor.parametric_loss_map(
             spec.motor_max_torque_nm,
@@ -248,8 +282,20 @@ def _check_trace(tr: Cycle) -> None:
     if np.any(v < 0):
         bad = int(np.argmax(v < 0))
         raise SimulationError(f"trace '{tr.name}', row {bad + 1}: expected a speed >= 0, found {v[bad]}")
+    if np.any(v > bounds.TRACE_MAX_SPEED_MPS):
+        bad = int(np.argmax(v > bounds.TRACE_MAX_SPEED_MPS))
+        raise SimulationError(
+            f"trace '{tr.name}', row {bad + 1}: expected a speed of at most {bounds.TRACE_MAX_SPEED_MPS * 3.6:g} km/h, "
+            f"found {v[bad] * 3.6:g} km/h"
+        )
     if tr.grade_rad is not None and (tr.grade_rad.shape != t.shape or not np.all(np.isfinite(tr.grade_rad))):
         raise SimulationError(f"trace '{tr.name}': expected a finite grade for every sample")
+    if tr.grade_rad is not None and np.any(np.abs(tr.grade_rad) > bounds.TRACE_MAX_SLOPE_RAD):
+        bad = int(np.argmax(np.abs(tr.grade_rad) > bounds.TRACE_MAX_SLOPE_RAD))
+        raise SimulationError(
+            f"trace '{tr.name}', row {bad + 1}: expected a road slope within +-{math.degrees(bounds.TRACE_MAX_SLOPE_RAD):g} "
+            f"degrees, found {math.degrees(tr.grade_rad[bad]):.4g}"
+        )
 
 
 # --------------------------------------------------------------------------------------------------
@@ -387,9 +433,35 @@ def simulate(
             f"the battery runs below its usable window {tr.time_s[k] - tr.time_s[0]:g} s ({km / 1000.0:.2f} km) "
             f"into the trace; {summary['n_below_empty']} steps are below empty (displayed SOC < 0)"
         )
+    if summary["n_infeasible"]:
+        n_steps = int(np.count_nonzero(raw["infeasible"]))
+        summary.setdefault("notes", []).append(infeasible_note(summary, engine, n_steps, len(tr.time_s) - 1))
     if head_wind_mps is not None:
         summary["wind_runs"] = len(runs)
     return SimulationResult(columns, summary)
+
+
+def infeasible_note(summary: dict[str, Any], engine: str, n_steps: int, steps: int) -> str:
+    """The note of a run with steps beyond what the car can do: how many, against which limit, and
+    what the energy then stands for."""
+    parts = [
+        f"{summary[key]} beyond {what}"
+        for key, what in (
+            ("n_infeasible_motor", "the motor's torque-speed envelope"),
+            ("n_infeasible_adhesion", "the tyres' grip"),
+            ("n_infeasible_battery", "the battery's power or current limit"),
+        )
+        if summary[key]
+    ]
+    if engine == "backward":
+        then = "the energy is what the trace asks, which this car cannot quite do (the forward engine drives it)"
+    else:
+        then = (
+            "the driver is held to the motor's envelope (see the RMS speed error); beyond the grip and the "
+            "battery's limits the steps are counted, not cut"
+        )
+    verb = "asks" if n_steps == 1 else "ask"
+    return f"{n_steps} of {steps} steps {verb} more than the car can give ({', '.join(parts)}): {then}"
 
 
 def _wind_runs(tr: Cycle, head_wind_mps: Any, wind_mps: float) -> list[tuple[int, int, float]]:

@@ -135,6 +135,16 @@ def parametric_loss_map(
     return LossMap(torque, speed, s * shape, source="parametric")
 
 
+def _cell(value: object) -> str:
+    """A table cell as a message shows it: text quoted, a number plain."""
+    return repr(value) if isinstance(value, str) else f"{float(value):g}"  # type: ignore[arg-type]
+
+
+#: A map whose best motoring efficiency is below this is not one of a traction motor and inverter
+#: (production EV drives peak at 0.90-0.97; the ORNL benchmark maps of the Leaf, i3, Bolt and Model 3).
+MIN_MAP_PEAK_EFFICIENCY = 0.5
+
+
 def load_efficiency_csv(path: str | Path, n_torque: int = N_TORQUE, n_speed: int = N_SPEED) -> LossMap:
     """Load a motor map from a CSV grid (``speed_rpm, torque_nm, efficiency|loss_w``).
 
@@ -153,6 +163,34 @@ def load_efficiency_csv(path: str | Path, n_torque: int = N_TORQUE, n_speed: int
             raise VehicleFileError(f"{path}: motor map needs a column '{col}', found {list(df.columns)}")
     if "loss_w" not in df.columns and "efficiency" not in df.columns:
         raise VehicleFileError(f"{path}: motor map needs a column 'efficiency' or 'loss_w', found {list(df.columns)}")
+    cols = ["speed_rpm", "torque_nm", "loss_w" if "loss_w" in df.columns else "efficiency"]
+    for col in cols:
+        num = pd.to_numeric(df[col], errors="coerce")
+        bad_row = ~np.isfinite(num.to_numpy(float))
+        if bad_row.any():
+            k = int(np.argmax(bad_row))
+            raise VehicleFileError(
+                f"{path}, row {k + 1}, column '{col}': expected a finite number, found {_cell(df[col].iloc[k])}"
+            )
+        df[col] = num.astype(float)
+    if (df["speed_rpm"] < 0).any():
+        k = int(np.argmax((df["speed_rpm"] < 0).to_numpy()))
+        raise VehicleFileError(
+            f"{path}, row {k + 1}, column 'speed_rpm': expected speeds >= 0 rpm, found {df['speed_rpm'].iloc[k]:g}"
+        )
+    dup = df.duplicated(subset=["speed_rpm", "torque_nm"]).to_numpy()
+    if dup.any():
+        k = int(np.argmax(dup))
+        raise VehicleFileError(
+            f"{path}, row {k + 1}: expected one row per speed and torque, found a second row at "
+            f"{df['speed_rpm'].iloc[k]:g} rpm, {df['torque_nm'].iloc[k]:g} N*m"
+        )
+    n_speeds, n_torques = df["speed_rpm"].nunique(), df.loc[df["torque_nm"] > 0, "torque_nm"].nunique()
+    if n_speeds < 2 or n_torques < 2:
+        raise VehicleFileError(
+            f"{path}: expected a grid of at least two speeds and two driving (positive) torques, found "
+            f"{n_speeds} speed(s) and {n_torques} driving torque(s) in {len(df)} rows"
+        )
     if df["torque_nm"].min() >= 0:
         # motoring quadrant only: the generating quadrant mirrors it with the same efficiency (or loss)
         neg = df[df["torque_nm"] > 0].copy()
@@ -175,6 +213,15 @@ def load_efficiency_csv(path: str | Path, n_torque: int = N_TORQUE, n_speed: int
         loss = np.where(t >= 0, p * (1.0 / eta - 1.0), p * (1.0 - eta))
     if not np.all(np.isfinite(loss)) or np.any(loss < 0):
         raise VehicleFileError(f"{path}: losses must be finite and non-negative")
+    p_mech = np.abs(t * w)
+    motoring = (t > 0) & (p_mech > 0)
+    if motoring.any():
+        best = float(np.max(p_mech[motoring] / (p_mech[motoring] + loss[motoring])))
+        if best < MIN_MAP_PEAK_EFFICIENCY:
+            raise VehicleFileError(
+                f"{path}: expected the map of a traction motor (best efficiency at least "
+                f"{MIN_MAP_PEAK_EFFICIENCY:g}), found a best efficiency of {best:.3g}"
+            )
     tg, wg = np.unique(t), np.unique(w)
     if len(tg) * len(wg) != len(df):
         raise VehicleFileError(

@@ -17,7 +17,7 @@ from typing import Any
 from evenergy.errors import VehicleFileError
 from evenergy.units import MPH_TO_MPS
 from evenergy.vehicle import priors as P
-from evenergy.vehicle.spec import VehicleSpec, _validate, dumps_toml
+from evenergy.vehicle.spec import CellTable, VehicleSpec, _validate, dumps_toml, pack_matched_power_kw
 
 LBF_TO_N = 4.4482216152605  # exact (avoirdupois pound x standard gravity)
 
@@ -275,6 +275,13 @@ def vehicle_from_specs(
     d["driver_ki"] = P.DRIVER_KI
     cm["driver_kp"] = cm["driver_ki"] = "[PR] PI gains of the Leaf, i3 and e-208 presets"
 
+    p_pack = pack_matched_power_kw(CellTable(**d["battery_cell_ocv"]), CellTable(**d["battery_cell_resistance"]), ns)
+    if d["battery_max_discharge_power_kw"] > p_pack:
+        raise VehicleFileError(
+            f"vehicle new, 'battery_kwh': a {e_kwh:g} kWh pack of the presets' cells gives at most "
+            f"{p_pack:.3g} kW, less than the {d['battery_max_discharge_power_kw']:g} kW that a {p_kw:g} kW motor "
+            f"draws at its peak; expected the usable battery energy in kWh, found {e_kwh:g}"
+        )
     spec = _validate(d, f"vehicle new '{name}'")
     header = [
         f"{spec.description}",

@@ -56,8 +56,11 @@ class CellTable(BaseModel):
         soc = np.asarray(self.soc)
         if np.any(np.diff(soc) <= 0) or soc[0] < 0 or soc[-1] > 1:
             raise ValueError(f"soc: expected values increasing strictly within 0..1, found {self.soc}")
-        if np.any(np.diff(np.asarray(self.temperature_c)) <= 0):
-            raise ValueError(f"temperature_c: expected values increasing strictly, found {self.temperature_c}")
+        temps = np.asarray(self.temperature_c)
+        if np.any(np.diff(temps) <= 0) or temps[0] < -80 or temps[-1] > 150:
+            raise ValueError(
+                f"temperature_c: expected values increasing strictly within -80..150 C, found {self.temperature_c}"
+            )
         shape = [len(r) for r in self.values]
         if len(self.values) != len(self.temperature_c) or any(n != len(self.soc) for n in shape):
             raise ValueError(
@@ -77,6 +80,16 @@ class CellTable(BaseModel):
     def at(self, soc: ArrayLike, temperature_c: ArrayLike) -> FloatArray:
         """Bilinear interpolation, clamped at the table's edges."""
         return interp2(np.asarray(self.temperature_c), np.asarray(self.soc), self.array(), temperature_c, soc)
+
+
+def pack_matched_power_kw(ocv: CellTable, resistance: CellTable, cells: int) -> float:
+    """The most a pack of ``cells`` cells can give [kW]: ``cells x max(OCV^2 / 4R)`` over the points of
+    both tables (the matched-load power of a cell, above which more current gives less power)."""
+    t = np.union1d(np.asarray(ocv.temperature_c, dtype=float), np.asarray(resistance.temperature_c, dtype=float))
+    s = np.union1d(np.asarray(ocv.soc, dtype=float), np.asarray(resistance.soc, dtype=float))
+    tt, ss = np.meshgrid(t, s, indexing="ij")
+    p_cell = ocv.at(ss, tt) ** 2 / (4.0 * resistance.at(ss, tt))
+    return float(np.max(p_cell)) * cells / 1000.0
 
 
 class VehicleSpec(BaseModel):
@@ -134,28 +147,28 @@ class VehicleSpec(BaseModel):
     description: str = ""
 
     # body
-    curb_mass_kg: float = Field(gt=0, le=50_000)
-    payload_kg: float = Field(default=0.0, ge=0, description="mass carried by default (driver, load)")
-    frontal_area_m2: float | None = Field(default=None, gt=0, le=20)
-    drag_coefficient: float | None = Field(default=None, gt=0, le=2)
+    curb_mass_kg: float = Field(ge=50, le=50_000)
+    payload_kg: float = Field(default=0.0, ge=0, le=50_000, description="mass carried by default (driver, load)")
+    frontal_area_m2: float | None = Field(default=None, ge=0.1, le=20)
+    drag_coefficient: float | None = Field(default=None, ge=0.05, le=2)
     wheel_radius_m: float = Field(gt=0.1, le=1.5)
     rotating_mass_factor: float = Field(default=1.05, ge=1.0, le=1.5)
-    max_speed_kmh: float = Field(gt=0, le=500)
-    adhesion_coefficient: float = Field(default=0.8, gt=0, le=1.5)
+    max_speed_kmh: float = Field(ge=5, le=500)
+    adhesion_coefficient: float = Field(default=0.8, ge=0.05, le=1.5)
     air_density_kg_m3: float = Field(default=1.2, gt=0.5, le=1.6)
 
     # road load: physical, or coast-down coefficients
     rolling_resistance_coefficient: float | None = Field(default=None, ge=0, le=0.1)
-    coastdown_a_n: float | None = Field(default=None, ge=0)
-    coastdown_b_n_per_mps: float | None = Field(default=None)
-    coastdown_c_n_per_mps2: float | None = Field(default=None, gt=0)
-    coastdown_test_mass_kg: float | None = Field(default=None, gt=0)
+    coastdown_a_n: float | None = Field(default=None, ge=0, le=20_000)
+    coastdown_b_n_per_mps: float | None = Field(default=None, ge=-1000, le=1000)
+    coastdown_c_n_per_mps2: float | None = Field(default=None, gt=0, le=50)
+    coastdown_test_mass_kg: float | None = Field(default=None, ge=50, le=100_000)
 
     # motor and inverter (eq. 3)
-    motor_max_power_kw: float = Field(gt=0, le=2000)
-    motor_continuous_power_kw: float | None = Field(default=None, gt=0)
-    motor_max_torque_nm: float = Field(gt=0, le=20_000)
-    motor_max_speed_rpm: float = Field(gt=0, le=50_000)
+    motor_max_power_kw: float = Field(ge=0.5, le=2000)
+    motor_continuous_power_kw: float | None = Field(default=None, ge=0.5, le=2000)
+    motor_max_torque_nm: float = Field(ge=1, le=20_000)
+    motor_max_speed_rpm: float = Field(ge=100, le=50_000)
     motor_peak_efficiency: float = Field(default=0.94, gt=0.5, lt=1)
     motor_loss_copper_share: float = Field(default=0.88, ge=0, le=1)
     motor_loss_iron_share: float = Field(default=0.07, ge=0, le=1)
@@ -170,55 +183,55 @@ class VehicleSpec(BaseModel):
             "that are not given"
         ),
     )
-    motor_max_regen_power_kw: float | None = Field(default=None, gt=0)
-    motor_max_regen_torque_nm: float | None = Field(default=None, gt=0)
-    regen_fade_start_kmh: float = Field(default=5.0, ge=0)
-    regen_fade_full_kmh: float = Field(default=15.0, ge=0)
+    motor_max_regen_power_kw: float | None = Field(default=None, gt=0, le=2000)
+    motor_max_regen_torque_nm: float | None = Field(default=None, gt=0, le=20_000)
+    regen_fade_start_kmh: float = Field(default=5.0, ge=0, le=500)
+    regen_fade_full_kmh: float = Field(default=15.0, ge=0, le=500)
 
     # driveline (eq. 7)
-    gear_ratio: float = Field(gt=0, le=50)
+    gear_ratio: float = Field(ge=0.5, le=50)
     driveline_efficiency: float = Field(default=0.97, gt=0.5, le=1)
 
     # battery (eq. 4-6)
-    battery_capacity_kwh: float = Field(gt=0, le=1000, description="usable energy")
-    battery_mass_kg: float | None = Field(default=None, gt=0)
+    battery_capacity_kwh: float = Field(ge=0.1, le=1000, description="usable energy")
+    battery_mass_kg: float | None = Field(default=None, gt=0, le=50_000)
     battery_cells_series: int = Field(gt=0, le=2000)
     battery_cells_parallel: int = Field(gt=0, le=2000)
     battery_cell_capacity_ah: float = Field(gt=0, le=2000)
     battery_cell_nominal_voltage_v: float = Field(gt=0, le=10)
-    battery_cell_voltage_min_v: float = Field(default=2.8, gt=0)
-    battery_cell_voltage_max_v: float = Field(default=4.2, gt=0)
+    battery_cell_voltage_min_v: float = Field(default=2.8, ge=0.5, le=10)
+    battery_cell_voltage_max_v: float = Field(default=4.2, ge=0.5, le=10)
     battery_soc_max: float = Field(default=0.95, gt=0, le=1, description="cell SOC at a full charge")
-    battery_max_discharge_power_kw: float = Field(gt=0)
-    battery_max_charge_power_kw: float = Field(gt=0)
-    battery_max_discharge_current_a: float | None = Field(default=None, gt=0)
-    battery_max_charge_current_a: float | None = Field(default=None, gt=0)
+    battery_max_discharge_power_kw: float = Field(ge=0.1, le=10_000)
+    battery_max_charge_power_kw: float = Field(ge=0.1, le=10_000)
+    battery_max_discharge_current_a: float | None = Field(default=None, ge=0.1, le=100_000)
+    battery_max_charge_current_a: float | None = Field(default=None, ge=0.1, le=100_000)
     battery_cell_ocv: CellTable
     battery_cell_resistance: CellTable
 
     # auxiliaries (eq. 8) and HVAC
-    aux_base_load_w: float = Field(default=250.0, ge=0)
+    aux_base_load_w: float = Field(default=250.0, ge=0, le=50_000)
     aux_dcdc_efficiency: float = Field(default=0.92, gt=0.3, le=1)
     aux_lv_battery_efficiency: float = Field(default=0.95, gt=0.3, le=1)
-    hvac_comfort_low_c: float = Field(default=18.0)
-    hvac_comfort_high_c: float = Field(default=24.0)
-    hvac_heating_w_per_k: float = Field(default=200.0, ge=0)
-    hvac_cooling_w_per_k: float = Field(default=120.0, ge=0)
-    hvac_max_heating_w: float = Field(default=5000.0, ge=0)
-    hvac_max_cooling_w: float = Field(default=3000.0, ge=0)
+    hvac_comfort_low_c: float = Field(default=18.0, ge=-60, le=60)
+    hvac_comfort_high_c: float = Field(default=24.0, ge=-60, le=60)
+    hvac_heating_w_per_k: float = Field(default=200.0, ge=0, le=10_000)
+    hvac_cooling_w_per_k: float = Field(default=120.0, ge=0, le=10_000)
+    hvac_max_heating_w: float = Field(default=5000.0, ge=0, le=100_000)
+    hvac_max_cooling_w: float = Field(default=3000.0, ge=0, le=100_000)
 
     # driver (eq. 1)
-    driver_kp: float = Field(default=2.0, ge=0)
-    driver_ki: float = Field(default=0.5, ge=0)
+    driver_kp: float = Field(default=2.0, ge=0, le=1000)
+    driver_ki: float = Field(default=0.5, ge=0, le=1000)
 
     # charging (the [charging] table; used by evenergy.physics.charging): powers at the plug, SOC displayed (0-1)
-    charging_ac_max_power_kw: float | None = Field(default=None, gt=0, le=500, description="on-board AC charger")
-    charging_ac_efficiency: float = Field(default=0.90, gt=0, le=1, description="AC plug to battery")
+    charging_ac_max_power_kw: float | None = Field(default=None, ge=0.5, le=500, description="on-board AC charger")
+    charging_ac_efficiency: float = Field(default=0.90, ge=0.3, le=1, description="AC plug to battery")
     charging_ac_soc: list[float] | None = Field(default=None, description="SOC points of the AC curve")
     charging_ac_power_kw: list[float] | None = Field(default=None, description="AC power at each SOC point")
     charging_dc_soc: list[float] | None = Field(default=None, description="SOC points of the DC curve")
     charging_dc_power_kw: list[float] | None = Field(default=None, description="DC power at each SOC point")
-    charging_dc_efficiency: float = Field(default=0.95, gt=0, le=1, description="DC plug to battery")
+    charging_dc_efficiency: float = Field(default=0.95, ge=0.3, le=1, description="DC plug to battery")
     charging_derate_temperature_c: list[float] | None = Field(default=None, description="battery temperatures")
     charging_derate_factor: list[float] | None = Field(default=None, description="curve factor at each temperature")
 
@@ -325,6 +338,8 @@ class VehicleSpec(BaseModel):
                 "key 'motor_loss_copper_share': expected motor loss shares (copper, iron, windage, "
                 "constant) with a positive sum, found all zero"
             )
+        self._check_consistent_sizes()
+        self._check_cell_tables()
         if self.max_speed_kmh / 3.6 > self.motor_max_wheel_speed_mps * 1.02:
             raise ValueError(
                 f"key 'max_speed_kmh': expected at most {self.motor_max_wheel_speed_mps * 3.6:.1f} km/h, the speed "
@@ -332,6 +347,56 @@ class VehicleSpec(BaseModel):
                 f"found {self.max_speed_kmh}"
             )
         return self
+
+    def _check_consistent_sizes(self) -> None:
+        """Values that are each in range but cannot go together: a battery heavier than the car that
+        carries it. (``motor_continuous_power_kw`` is a record of the spec sheet that nothing computes
+        from, so a sweep of the peak power below it is left alone.)"""
+        if self.battery_mass_kg is not None and self.battery_mass_kg > self.curb_mass_kg:
+            raise ValueError(
+                f"key 'battery_mass_kg': expected at most curb_mass_kg = {self.curb_mass_kg:g} kg (the car "
+                f"carries its battery), found {self.battery_mass_kg:g}"
+            )
+
+    def _check_cell_tables(self) -> None:
+        """The cell tables in the ranges of a real cell, and a pack able to give its own power limit.
+
+        Open-circuit voltages lie at or below 5 % above ``battery_cell_voltage_max_v`` (a cell rests
+        below its charge cut-off) and straddle ``battery_cell_nominal_voltage_v``; resistances are at most
+        2 ohm (a small 18650 cell in deep cold is a few tenths of an ohm). The discharge power limit must
+        be one the pack can deliver at all: at most ``n_s n_p max(OCV^2 / 4R)`` over the tables, the
+        matched-load power of every cell at its best table point (a current giving more would lower the
+        power)."""
+        ocv = self.battery_cell_ocv.array()
+        res = self.battery_cell_resistance.array()
+        vmax = self.battery_cell_voltage_max_v
+        if ocv.max() > vmax * 1.05:
+            i, j = np.unravel_index(int(np.argmax(ocv)), ocv.shape)
+            raise ValueError(
+                f"key 'battery_cell_ocv.values': expected cell open-circuit voltages at most 1.05 x "
+                f"battery_cell_voltage_max_v = {vmax * 1.05:.3g} V, found {float(ocv[i, j])!r} in row {i}, "
+                f"column {j}"
+            )
+        nominal = self.battery_cell_nominal_voltage_v
+        if not ocv.min() <= nominal <= ocv.max():
+            raise ValueError(
+                f"key 'battery_cell_nominal_voltage_v': expected a voltage within the cell's open-circuit "
+                f"voltages ({ocv.min():.3g}-{ocv.max():.3g} V in battery_cell_ocv), found {nominal:g}"
+            )
+        if res.max() > 2.0:
+            i, j = np.unravel_index(int(np.argmax(res)), res.shape)
+            raise ValueError(
+                f"key 'battery_cell_resistance.values': expected cell resistances of at most 2 ohm, found "
+                f"{float(res[i, j])!r} in row {i}, column {j}"
+            )
+        cells = self.battery_cells_series * self.battery_cells_parallel
+        p_pack_kw = pack_matched_power_kw(self.battery_cell_ocv, self.battery_cell_resistance, cells)
+        if self.battery_max_discharge_power_kw > p_pack_kw:
+            raise ValueError(
+                f"key 'battery_max_discharge_power_kw': expected at most {p_pack_kw:.4g} kW, the most the pack "
+                f"can give (battery_cells_series x battery_cells_parallel x OCV^2 / 4R at the best point of "
+                f"battery_cell_ocv and battery_cell_resistance), found {self.battery_max_discharge_power_kw:g}"
+            )
 
     @model_validator(mode="after")
     def _check_charging(self) -> VehicleSpec:
@@ -353,11 +418,12 @@ class VehicleSpec(BaseModel):
                     f"key '{y_key}': expected as many values as '{x_key}' ({len(x)}, at least "
                     f"{2 if x_what == 'SOC' else 1}), found {len(y)}"
                 )
-            if any(b <= a for a, b in zip(x, x[1:])) or (x_what == "SOC" and (x[0] < 0 or x[-1] > 1)):
-                within = " within 0..1 (displayed SOC as a fraction)" if x_what == "SOC" else ""
+            out_of_range = (x[0] < 0 or x[-1] > 1) if x_what == "SOC" else (x[0] < -60 or x[-1] > 100)
+            if any(b <= a for a, b in zip(x, x[1:])) or out_of_range:
+                within = " within 0..1 (displayed SOC as a fraction)" if x_what == "SOC" else " within -60..100 C"
                 raise ValueError(f"key '{x_key}': expected values increasing strictly{within}, found {x}")
-            if x_what == "SOC" and any(not v >= 0 for v in y):
-                raise ValueError(f"key '{y_key}': expected powers >= 0 kW, found {y}")
+            if x_what == "SOC" and any(not 0 <= v <= 10_000 for v in y):
+                raise ValueError(f"key '{y_key}': expected powers of 0 to 10,000 kW, found {y}")
             if x_what == "temperature" and any(not 0 <= v <= 1 for v in y):
                 raise ValueError(f"key '{y_key}': expected factors in 0..1, found {y}")
         return self
@@ -653,9 +719,16 @@ def _load_vehicle_file(path: Path) -> VehicleSpec:
     spec = _validate(data, path)
     if spec.motor_efficiency_map_file:
         mp = Path(spec.motor_efficiency_map_file)
-        if not mp.is_absolute():
-            mp = (path.parent / mp).resolve()
-        if not mp.exists():
+        try:
+            if not mp.is_absolute():
+                mp = (path.parent / mp).resolve()
+            found = mp.is_file()
+        except (OSError, ValueError) as exc:  # a name too long for the file system, a NUL byte
+            reason = (getattr(exc, "strerror", None) or str(exc) or type(exc).__name__).lower()
+            raise VehicleFileError(
+                f"{path}, key 'motor_efficiency_map_file': expected the name of a CSV file, found: {reason}"
+            ) from None
+        if not found:
             raise VehicleFileError(f"{path}, key 'motor_efficiency_map_file': file {mp} not found")
         spec = spec.model_copy(update={"motor_efficiency_map_file": str(mp)})
     return spec

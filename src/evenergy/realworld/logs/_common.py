@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from evenergy.bounds import ELEVATION_RANGE_M
 from evenergy.errors import LogFormatError
 
 #: Columns of the normalized time series, in order. Only ``time_s`` and ``speed_mps`` are required;
@@ -86,7 +87,7 @@ LIMITS: dict[str, tuple[float, float]] = {
     "cabin_temp_c": (-60.0, 90.0),
     "latitude_deg": (-90.0, 90.0),
     "longitude_deg": (-180.0, 180.0),
-    "elevation_m": (-500.0, 9000.0),
+    "elevation_m": ELEVATION_RANGE_M,
     # 5 g: beyond any car's grip and ride; a larger reading is a sensor in another unit (mg, ft/s^2) or broken
     "accel_logged_mps2": (-50.0, 50.0),
     # 100 kW: ten times the largest heater and A/C of a car; more is a signal in another unit (W mapped as kW)
