@@ -33,6 +33,7 @@ import json
 import os
 import platform
 import shutil
+import subprocess
 import sys
 import tempfile
 from collections.abc import Iterator
@@ -61,6 +62,13 @@ class Unit:
     """numba's error model for the exports: ``"numpy"`` (a division by zero gives inf or NaN) is the one
     numba compiles the bodies of parallel loops with, so a unit whose kernels are parallel numba loops
     needs it to give their results (``"python"`` raises ZeroDivisionError instead)."""
+
+    def __post_init__(self) -> None:
+        _UNITS[self.name] = self
+
+
+_UNITS: dict[str, Unit] = {}
+"""Every unit defined, by name: the build's own interpreter finds its unit here."""
 
 
 _ARGS = "f8[::1], f8[::1], f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1]"
@@ -154,8 +162,6 @@ def build(where: Path | None = None, unit: Unit = ENGINE) -> Path:
     """
     import importlib
 
-    from numba.pycc import CC
-
     from evenergy._util.io import atomic_write_bytes, atomic_write_text
     from evenergy._util.numba_cache import inlined_sources
 
@@ -168,14 +174,7 @@ def build(where: Path | None = None, unit: Unit = ENGINE) -> Path:
         p = Path(f).resolve()
         sources[p.relative_to(root).as_posix()] = _digest(p)
     with tempfile.TemporaryDirectory(prefix=".aot-", dir=dest) as tmp:
-        cc = CC(unit.name)  # type: ignore[no-untyped-call]
-        cc.output_dir = tmp
-        cc.verbose = False
-        cc.use_nrt = unit.use_nrt
-        for name, (attr, sig) in unit.exports.items():
-            cc.export(name, sig)(getattr(K, attr).py_func)  # type: ignore[no-untyped-call]
-        with _export_flags(error_model=unit.error_model):
-            cc.compile()
+        _compile_apart(unit, Path(tmp))
         built = Path(tmp) / _so_name(unit)
         if not built.is_file():
             raise OSError(f"the ahead-of-time build wrote no {built.name} in {tmp}")
@@ -184,6 +183,48 @@ def build(where: Path | None = None, unit: Unit = ENGINE) -> Path:
     atomic_write_text(manifest, json.dumps({"sources": sources, **_platform()}, indent=1, sort_keys=True))
     _loaded.clear()
     return so
+
+
+def _compile_apart(unit: Unit, out: Path) -> None:
+    """Compile ``unit`` into ``out`` in an interpreter of its own whose numba cache is an empty folder.
+
+    ``numba.pycc`` links the functions a kernel calls as their dispatchers hand them over; a dispatcher
+    that finds a just-in-time compilation of the same sources in the cache (made with numba's runtime,
+    by any command run before the build) hands over that one, and a unit built without the runtime then
+    fails to load (``undefined symbol: NRT_MemInfo_call_dtor``) and every call falls back to numba. A
+    fresh interpreter with its own cache compiles every callee for the build itself."""
+    cache = out / "numba-cache"
+    env = dict(os.environ, EVENERGY_CACHE_DIR=str(cache), NUMBA_CACHE_DIR=str(cache))
+    code = "import sys; from evenergy.engine.aot import _compile_here; _compile_here(*sys.argv[1:])"
+    proc = subprocess.run(
+        [sys.executable, "-c", code, unit.kernels, unit.name, str(out)],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if proc.returncode != 0:
+        lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+        raise OSError(f"the ahead-of-time build of {unit.name} failed: {lines[-1] if lines else 'no message'}")
+
+
+def _compile_here(kernels: str, name: str, out: str) -> None:
+    """The build itself (in the interpreter :func:`_compile_apart` starts): unit ``name``, whose kernels
+    are module ``kernels``, into folder ``out``."""
+    import importlib
+
+    from numba.pycc import CC
+
+    K = importlib.import_module(kernels)
+    unit = _UNITS[name]
+    cc = CC(unit.name)  # type: ignore[no-untyped-call]
+    cc.output_dir = out
+    cc.verbose = False
+    cc.use_nrt = unit.use_nrt
+    for export, (attr, sig) in unit.exports.items():
+        cc.export(export, sig)(getattr(K, attr).py_func)  # type: ignore[no-untyped-call]
+    with _export_flags(error_model=unit.error_model):
+        cc.compile()
 
 
 def status(where: Path | None = None, unit: Unit = ENGINE) -> str:
