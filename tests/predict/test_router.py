@@ -87,9 +87,23 @@ class _Osrm(BaseHTTPRequestHandler):
         self.wfile.write(body)
 
 
+class _Server(ThreadingHTTPServer):
+    """The stand-in's server: its handler threads are joined when it closes, so that the slow mode's
+    late answer (to a client that has timed out) is written, or fails, within its own test; a client gone
+    is no error of the server's (its traceback landed in the stderr of whichever test ran next)."""
+
+    daemon_threads = False
+    block_on_close = True
+
+    def handle_error(self, request, client_address):
+        if isinstance(sys.exc_info()[1], (BrokenPipeError, ConnectionResetError)):
+            return
+        super().handle_error(request, client_address)
+
+
 @pytest.fixture
 def osrm():
-    srv = ThreadingHTTPServer(("127.0.0.1", 0), _Osrm)
+    srv = _Server(("127.0.0.1", 0), _Osrm)
     th = threading.Thread(target=srv.serve_forever, daemon=True)
     th.start()
     _Osrm.mode = "geojson"
