@@ -145,3 +145,17 @@ def test_geojson_nested_too_deeply_is_an_error_not_a_crash(tmp_path):
     f = _geojson(tmp_path, {}, text="[" * 100_000 + "]" * 100_000)
     with pytest.raises(CycleError, match=r"route\.geojson: expected a GeoJSON route, found JSON nested too deeply"):
         read_geojson_trip(f)
+
+
+def test_a_route_whose_elevation_jumps_says_its_slope_was_held(tmp_path):
+    from evenergy.cycles.gpx import read_gpx
+
+    # 800 m up between two fixes 111 m apart: the slope is held at 25 % over the window around the jump
+    jump = [(lat, lon, 500.0 + (800.0 if i >= 25 else 0.0)) for i, (lat, lon, _) in enumerate(NORTH)]
+    trip = read_gpx(_gpx(tmp_path, jump), speed_kmh=50.0)
+    assert any("faster than a road" in w and "held at 25%" in w for w in trip.warnings), trip.warnings
+    # a steady 5 % climb (5.6 m per 111 m) is a road
+    climb = [(lat, lon, 500.0 + 5.56 * i) for i, (lat, lon, _) in enumerate(NORTH)]
+    trip = read_gpx(_gpx(tmp_path, climb), speed_kmh=50.0)
+    assert not any("faster than a road" in w for w in trip.warnings)
+    assert np.nanmax(np.tan(trip.grade_rad)) == pytest.approx(0.05, abs=0.005)

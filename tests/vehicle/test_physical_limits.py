@@ -198,3 +198,34 @@ def test_steps_beyond_the_car_are_counted_and_noted(engine):
     note = next(n for n in s["notes"] if "ask more than the car can give" in n or "asks more" in n)
     assert note.startswith(f"{flagged} of {len(res.timeseries) - 1} steps")
     assert f"{s['n_infeasible_motor']} beyond the motor's torque-speed envelope" in note
+
+
+@pytest.mark.parametrize(
+    "option, value, expected",
+    [
+        # before, each was named by a value derived from it: battery_cell_capacity_ah 14889.8, max_speed_kmh 0
+        ("voltage_v", 1.0, "'voltage_v': expected a pack voltage in 12..2000 V, found 1.0"),
+        (
+            "motor_max_rpm",
+            50.0,
+            "'motor_max_rpm': expected a number >= 100 and <= 50000 (the vehicle file's motor_max_speed_rpm)",
+        ),
+        ("mass_kg", 10.0, "'mass_kg': expected a number >= 50 and <= 50000 (the vehicle file's curb_mass_kg)"),
+        ("gear_ratio", 0.1, "'gear_ratio': expected a number >= 0.5 and <= 50"),
+    ],
+)
+def test_vehicle_new_names_the_spec_sheet_value_out_of_range(option, value, expected):
+    args = dict(name="x", mass_kg=1500, motor_kw=100, motor_nm=250, battery_kwh=50, voltage_v=350, cd=0.3, area_m2=2.2)
+    args[option] = value
+    with pytest.raises(VehicleFileError) as info:
+        vehicle_from_specs(**args)
+    assert str(info.value).startswith(f"vehicle new, {expected}"), str(info.value)
+
+
+def test_predict_gives_the_same_note_as_simulate():
+    from evenergy.predict import predict_trip
+
+    sim = simulate("renault-zoe-q210", "us06")
+    pred = predict_trip("renault-zoe-q210", "us06", temp_c=20.0)
+    sim_note = next(n for n in sim.summary["notes"] if "more than the car can give" in n)
+    assert sim_note in pred.summary["notes"]

@@ -326,7 +326,7 @@ def trip_from_points(
     ``label`` names the input in messages (a file, a router URL). Distances and headings are geodesics on
     the WGS84 ellipsoid (:func:`geodesic_legs`). ``dem``: a raster whose heights fill the points without
     an elevation (all of them for a track without any)."""
-    from evenergy.cycles.grade import grade_from_trace
+    from evenergy.cycles.grade import MAX_GRADE, grade_from_trace
 
     lat = np.asarray(lat, dtype=float)
     lon = np.asarray(lon, dtype=float)
@@ -444,6 +444,13 @@ def trip_from_points(
     leg = np.clip(np.searchsorted(s_pts, s_samp, side="right") - 1, 0, len(s_pts) - 2)
     heading = head_legs[leg]
     grade = grade_from_trace(time_s, speed, z, window_m=elevation_window_m) if has_ele else np.zeros_like(z)
+    clipped = np.abs(np.tan(grade)) >= MAX_GRADE * (1.0 - 1e-9)
+    if clipped.any():
+        share = float(np.sum(np.diff(s_samp)[clipped[1:]]) / max(float(s_samp[-1] - s_samp[0]), 1e-9))
+        warnings.append(
+            f"{label}: the elevation rises or falls faster than a road over {share:.0%} of the route; its slope "
+            f"is held at {MAX_GRADE:.0%} there (an elevation in another unit, or jumps between fixes?)"
+        )
     # positions of the samples: linear along each leg between its end points
     f = np.clip((s_samp - s_pts[leg]) / np.where(seg[leg] > 0, seg[leg], 1.0), 0.0, 1.0)
     return GpxTrip(

@@ -441,18 +441,19 @@ def simulate(
     return SimulationResult(columns, summary)
 
 
+#: The counts of steps beyond each limit in a run's summary, and the limit in words.
+INFEASIBLE_LIMITS = {
+    "n_infeasible_motor": "the motor's torque-speed envelope",
+    "n_infeasible_adhesion": "the tyres' grip",
+    "n_infeasible_battery": "the battery's power or current limit",
+}
+
+
 def infeasible_note(summary: dict[str, Any], engine: str, n_steps: int, steps: int) -> str:
-    """The note of a run with steps beyond what the car can do: how many, against which limit, and
-    what the energy then stands for."""
-    parts = [
-        f"{summary[key]} beyond {what}"
-        for key, what in (
-            ("n_infeasible_motor", "the motor's torque-speed envelope"),
-            ("n_infeasible_adhesion", "the tyres' grip"),
-            ("n_infeasible_battery", "the battery's power or current limit"),
-        )
-        if summary[key]
-    ]
+    """The note of a run with steps beyond what the car can do: ``n_steps`` of ``steps``, the count
+    against each limit (:data:`INFEASIBLE_LIMITS` keys of ``summary``), and what the energy then stands
+    for."""
+    parts = [f"{summary[key]} beyond {what}" for key, what in INFEASIBLE_LIMITS.items() if summary[key]]
     if engine == "backward":
         then = "the energy is what the trace asks, which this car cannot quite do (the forward engine drives it)"
     else:

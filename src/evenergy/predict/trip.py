@@ -240,7 +240,11 @@ def predict_trip(
 
         notes.append(NOT_MOVING_NOTE)
     if n_inf:
-        notes.append(f"{n_inf} step(s) beyond what the powertrain can deliver (motor, adhesion or battery limit)")
+        from evenergy.engine.simulation import INFEASIBLE_LIMITS, infeasible_note
+
+        counts = {k: sum(int(x[k]) for x in summaries) for k in INFEASIBLE_LIMITS}
+        n_steps = int(np.count_nonzero(ts["infeasible"].to_numpy()))
+        notes.append(infeasible_note(counts, engine, n_steps, len(ts) - 1))
     e_plug = plug_energy(spec, max(energy, 0.0), charge_mode)
     summary = {
         "vehicle": spec.name,

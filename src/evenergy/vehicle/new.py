@@ -17,7 +17,14 @@ from typing import Any
 from evenergy.errors import VehicleFileError
 from evenergy.units import MPH_TO_MPS
 from evenergy.vehicle import priors as P
-from evenergy.vehicle.spec import CellTable, VehicleSpec, _validate, dumps_toml, pack_matched_power_kw
+from evenergy.vehicle.spec import (
+    CellTable,
+    VehicleSpec,
+    _kind_of_field,
+    _validate,
+    dumps_toml,
+    pack_matched_power_kw,
+)
 
 LBF_TO_N = 4.4482216152605  # exact (avoirdupois pound x standard gravity)
 
@@ -36,13 +43,55 @@ class NewVehicle:
         return vehicle_toml(self)
 
 
+#: spec-sheet value -> the vehicle file's key whose range it must be in (the value goes there as given)
+FIELD_OF = {
+    "mass_kg": "curb_mass_kg",
+    "motor_kw": "motor_max_power_kw",
+    "motor_nm": "motor_max_torque_nm",
+    "battery_kwh": "battery_capacity_kwh",
+    "test_mass_kg": "coastdown_test_mass_kg",
+    "cd": "drag_coefficient",
+    "area_m2": "frontal_area_m2",
+    "top_speed_kmh": "max_speed_kmh",
+    "motor_max_rpm": "motor_max_speed_rpm",
+    "gear_ratio": "gear_ratio",
+}
+#: a pack's nominal voltage (V): from a 12 V low-voltage vehicle to the 1,000 V class and a margin
+VOLTAGE_RANGE_V = (12.0, 2000.0)
+
+
 def _positive(name: str, value: Any) -> float:
+    """A spec-sheet number, within the range of the vehicle file's key it becomes (:data:`FIELD_OF`),
+    so that the message names the option given rather than a value derived from it."""
     try:
         x = float(value)
     except (TypeError, ValueError):
         raise VehicleFileError(f"vehicle new, '{name}': expected a number > 0, found {value!r}") from None
     if not (x > 0 and math.isfinite(x)):
         raise VehicleFileError(f"vehicle new, '{name}': expected a number > 0, found {value!r}")
+    if name == "voltage_v":
+        lo, hi = VOLTAGE_RANGE_V
+        if not lo <= x <= hi:
+            raise VehicleFileError(
+                f"vehicle new, 'voltage_v': expected a pack voltage in {lo:g}..{hi:g} V, found {value!r}"
+            )
+    key = FIELD_OF.get(name)
+    if key is not None:
+        for m in VehicleSpec.model_fields[key].metadata:
+            ok = all(
+                getattr(m, attr, None) is None or test(x, getattr(m, attr))
+                for attr, test in (
+                    ("gt", lambda a, b: a > b),
+                    ("ge", lambda a, b: a >= b),
+                    ("lt", lambda a, b: a < b),
+                    ("le", lambda a, b: a <= b),
+                )
+            )
+            if not ok:
+                raise VehicleFileError(
+                    f"vehicle new, '{name}': expected {_kind_of_field(VehicleSpec, key)} (the vehicle file's "
+                    f"{key}), found {value!r}"
+                )
     return x
 
 
