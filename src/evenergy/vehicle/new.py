@@ -10,6 +10,7 @@ in which every derived value carries its rule and source in a comment.
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
@@ -80,12 +81,7 @@ def _positive(name: str, value: Any) -> float:
         for m in VehicleSpec.model_fields[key].metadata:
             ok = all(
                 getattr(m, attr, None) is None or test(x, getattr(m, attr))
-                for attr, test in (
-                    ("gt", lambda a, b: a > b),
-                    ("ge", lambda a, b: a >= b),
-                    ("lt", lambda a, b: a < b),
-                    ("le", lambda a, b: a <= b),
-                )
+                for attr, test in (("gt", operator.gt), ("ge", operator.ge), ("lt", operator.lt), ("le", operator.le))
             )
             if not ok:
                 raise VehicleFileError(
