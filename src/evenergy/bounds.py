@@ -80,14 +80,18 @@ ELEVATION_RANGE_M = (-500.0, 9000.0)
 #: name -> bound. Names are the keyword or column names the user gives.
 BOUNDS: dict[str, Bound] = {
     # trip conditions (engine.Conditions and the scenario columns of simulate_batch)
-    "payload_kg": Bound(0.0, INF, "kg", "a payload"),
+    # a payload up to the heaviest road vehicle's curb mass (the vehicle file's own bound); 1e308 kg
+    # overflowed the engine and 1e6 kg was simulated
+    "payload_kg": Bound(0.0, 50_000.0, "kg", "a payload"),
     "soc0": Bound(0.0, 1.0, "", "an initial displayed SOC", percent=True),
     "temp_c": Bound(-60.0, 70.0, "C", "an ambient temperature"),
     "battery_temp_c": Bound(-60.0, 80.0, "C", "a battery temperature"),
     "slope_deg": Bound(-45.0, 45.0, "deg", "a slope", lo_inclusive=False, hi_inclusive=False),
     "wind_mps": Bound(-100.0, 100.0, "m/s", "a head-wind component"),
     "crr": Bound(0.0, 0.2, "", "a rolling-resistance coefficient"),
-    "aux_extra_w": Bound(0.0, INF, "W", "an extra auxiliary load"),
+    # 100 kW: ten times the largest heater and A/C of a car (the log readers' bound); 1e308 W gave an
+    # infinite energy
+    "aux_extra_w": Bound(0.0, 100_000.0, "W", "an extra auxiliary load"),
     # road segments (predict_segments; the compiled check reads these through limits())
     "length_m": Bound(0.0, INF, "m", "a segment length"),
     "speed_kmh": Bound(0.0, 400.0, "km/h", "a segment speed", lo_inclusive=False),

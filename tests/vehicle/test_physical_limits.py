@@ -229,3 +229,25 @@ def test_predict_gives_the_same_note_as_simulate():
     pred = predict_trip("renault-zoe-q210", "us06", temp_c=20.0)
     sim_note = next(n for n in sim.summary["notes"] if "more than the car can give" in n)
     assert sim_note in pred.summary["notes"]
+
+
+@pytest.mark.parametrize(
+    "field, value, expected",
+    [
+        # 1e308 W gave an infinite energy; 1e308 kg a "non-finite values" error naming no field
+        ("aux_extra_w", 1e308, r"'aux_extra_w': expected an extra auxiliary load in \[0, 100000\] W"),
+        ("payload_kg", 1e308, r"'payload_kg': expected a payload in \[0, 50000\] kg"),
+    ],
+)
+def test_trip_conditions_no_car_has_are_errors(field, value, expected):
+    from evenergy.engine.simulation import Conditions
+    from evenergy.errors import SimulationError
+
+    with pytest.raises(SimulationError, match=expected):
+        simulate("renault-zoe-q210", "nedc", conditions=Conditions(**{field: value}))
+    # the largest accepted still simulates (a 100 kW load draws 100 kW for the NEDC's 1180 s: 32.8 kWh)
+    limit = {"aux_extra_w": 100_000.0, "payload_kg": 50_000.0}[field]
+    s = simulate("renault-zoe-q210", "nedc", conditions=Conditions(**{field: limit})).summary
+    assert math.isfinite(s["energy_kwh"])
+    if field == "aux_extra_w":
+        assert s["aux_kwh"] >= 100_000.0 * 1180 / 3.6e6
