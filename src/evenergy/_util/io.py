@@ -32,6 +32,16 @@ def _umask() -> int:
 _PENDING: set[str] = set()
 
 
+def file_stamp(path: str | Path) -> tuple[int, int] | None:
+    """``(size, modification time in ns)`` of a file, the part of a cache key that changes when the file
+    is edited; None where it cannot be read (the caller's reader then says why)."""
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):  # missing, unreadable, a NUL byte in the name
+        return None
+    return (st.st_size, st.st_mtime_ns)
+
+
 def read_text_bounded(
     path: str | Path, *, what: str = "text file", limit: int | None = None, encoding: str = "utf-8"
 ) -> str:

@@ -18,7 +18,6 @@ top of the usable window; the cell SOC of eq. 6 is the column ``soc_cell``.
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from functools import lru_cache
@@ -27,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from evenergy import bounds
+from evenergy._util.io import file_stamp
 from evenergy._util.typing import ArrayLike, FloatArray
 from evenergy.cycles.cycle import Cycle
 from evenergy.engine import aot, layout
@@ -168,20 +168,9 @@ class CompiledVehicle:
 def compile_vehicle(spec: VehicleSpec | str) -> CompiledVehicle:
     """Lay out a vehicle's parameters, motor loss map and battery tables for the kernels."""
     spec = load_vehicle(spec)
-    return _compile_cached(spec.model_dump_json(), _map_file_stamp(spec.motor_efficiency_map_file))
-
-
-def _map_file_stamp(path: str | None) -> tuple[int, int] | None:
-    """Size and modification time of a motor map file: part of the compiled vehicle's cache key, so
-    that a map edited on disk is read again (None where there is no map or it cannot be read; the
-    loader then says why)."""
-    if not path:
-        return None
-    try:
-        st = os.stat(path)
-    except (OSError, ValueError):
-        return None
-    return (st.st_size, st.st_mtime_ns)
+    # the map file's stamp is part of the key: a map edited on disk is read again
+    stamp = file_stamp(spec.motor_efficiency_map_file) if spec.motor_efficiency_map_file else None
+    return _compile_cached(spec.model_dump_json(), stamp)
 
 
 #: The part of the motor's envelope (speed and torque) a motor map must cover: beyond its edges the

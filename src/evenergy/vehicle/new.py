@@ -10,10 +10,11 @@ in which every derived value carries its rule and source in a comment.
 from __future__ import annotations
 
 import math
-import operator
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Annotated, Any
+
+from pydantic import TypeAdapter, ValidationError
 
 from evenergy.errors import VehicleFileError
 from evenergy.units import MPH_TO_MPS
@@ -78,16 +79,13 @@ def _positive(name: str, value: Any) -> float:
             )
     key = FIELD_OF.get(name)
     if key is not None:
-        for m in VehicleSpec.model_fields[key].metadata:
-            ok = all(
-                getattr(m, attr, None) is None or test(x, getattr(m, attr))
-                for attr, test in (("gt", operator.gt), ("ge", operator.ge), ("lt", operator.lt), ("le", operator.le))
-            )
-            if not ok:
-                raise VehicleFileError(
-                    f"vehicle new, '{name}': expected {_kind_of_field(VehicleSpec, key)} (the vehicle file's "
-                    f"{key}), found {value!r}"
-                )
+        try:  # the key's own constraints, as pydantic checks them in the file
+            TypeAdapter(Annotated[float, *VehicleSpec.model_fields[key].metadata]).validate_python(x)
+        except ValidationError:
+            raise VehicleFileError(
+                f"vehicle new, '{name}': expected {_kind_of_field(VehicleSpec, key)} (the vehicle file's "
+                f"{key}), found {value!r}"
+            ) from None
     return x
 
 

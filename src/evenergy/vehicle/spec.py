@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
 
-from evenergy._util.io import read_text_bounded
+from evenergy._util.io import file_stamp, read_text_bounded
 from evenergy._util.tables import interp2
 from evenergy.errors import UnknownPresetError, VehicleFileError
 from evenergy.units import RPM_TO_RADPS, G
@@ -689,11 +689,10 @@ def load_vehicle_file(path: str | Path) -> VehicleSpec:
     """Load and validate a vehicle TOML file (cached on the file's path, size and modification time:
     a spec is immutable, and route planners load the same vehicle for every call)."""
     path = Path(path)
-    try:
-        st = path.stat()
-    except OSError:
+    stamp = file_stamp(path)
+    if stamp is None:
         return _load_vehicle_file(path)  # reports the error
-    return _load_vehicle_file_cached(str(path), st.st_size, st.st_mtime_ns)
+    return _load_vehicle_file_cached(str(path), *stamp)
 
 
 @functools.lru_cache(maxsize=64)
